@@ -1,0 +1,25 @@
+# Set-up and the two README commands: `make demo` (main job on the synthetic data) and `make test`.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed-stamp
+RUN    ?= runs/demo
+
+.PHONY: demo test install clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --disable-pip-version-check -e '.[test]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/topics-data synthetic --out $(RUN)/data --train 300 --val 100 --height 256 --width 512 --seed 0 --overwrite
+	$(BIN)/topics-data stats $(RUN)/data --json $(RUN)/data-stats.json
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+clean:
+	rm -rf $(VENV) runs .pytest_cache .hypothesis

@@ -1,0 +1,49 @@
+"""Benchmark: time to generate the synthetic dataset (target: 1000 images at 256x512 in <= 60 s
+on 2 cores). Repeats the generation, reports every run and the median, and writes JSON.
+
+    .venv/bin/python benchmarks/synthetic_generation.py --images 1000 --repeats 3 --json runs/bench/synthetic.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+from topics.data.synthetic import SyntheticConfig, generate_synthetic
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--images", type=int, default=1000)
+    parser.add_argument("--height", type=int, default=256)
+    parser.add_argument("--width", type=int, default=512)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--json", type=Path)
+    args = parser.parse_args()
+    config = SyntheticConfig(train=args.images, val=0, height=args.height, width=args.width, seed=0)
+    seconds = []
+    for _ in range(args.repeats):
+        with tempfile.TemporaryDirectory() as tmp:
+            start = time.perf_counter()
+            generate_synthetic(Path(tmp) / "data", config, workers=args.workers)
+            seconds.append(time.perf_counter() - start)
+    result = {
+        "images": args.images, "size": [args.height, args.width], "workers": args.workers, "cpus": os.cpu_count(),
+        "seconds": seconds, "median_seconds": statistics.median(seconds), "target_seconds": 60.0,
+        "images_per_second": args.images / statistics.median(seconds), "load_average": os.getloadavg(),
+    }
+    print(f"{args.images} images at {args.height}x{args.width} with {args.workers} workers: "
+          f"median {result['median_seconds']:.1f} s over {args.repeats} runs ({', '.join(f'{s:.1f}' for s in seconds)}); target <= 60 s")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(result, indent=1))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,1 @@
+"""ONNX export of trained checkpoints (built in a later issue)."""

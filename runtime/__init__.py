@@ -1,0 +1,1 @@
+"""Torch-free ONNX Runtime inference (built in a later issue)."""

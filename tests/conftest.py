@@ -1,0 +1,93 @@
+"""Shared fixtures: tiny datasets in the exact on-disk formats, written here independently of the
+toolkit's own writers (so a format mistake in the writer cannot hide the same mistake in a reader)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from topics.label_tables import MAPILLARY_V2_LABELS
+
+
+def cityscapes_label(height: int, width: int, seed: int) -> np.ndarray:
+    """A label map with sky on top, road at the bottom, a car box, and some ignored ids."""
+    rng = np.random.default_rng(seed)
+    label = np.full((height, width), 23, np.uint8)
+    label[height // 2 :] = 7
+    label[height // 2 :, : width // 6] = 8
+    y, x = rng.integers(height // 2, height - 4), rng.integers(0, width - 8)
+    label[y : y + 4, x : x + 8] = 26
+    label[-2:, :] = 1  # ego vehicle
+    label[0, 0] = 0
+    return label
+
+
+def write_cityscapes_sample(root: Path, split: str, city: str, seq: int, label: np.ndarray, extras: bool = True) -> str:
+    base = f"{city}_{seq:06d}_000019"
+    img_dir, gt_dir = root / "leftImg8bit" / split / city, root / "gtFine" / split / city
+    img_dir.mkdir(parents=True, exist_ok=True)
+    gt_dir.mkdir(parents=True, exist_ok=True)
+    rgb = np.stack([label * 3, label * 5, label * 7], axis=-1).astype(np.uint8)
+    Image.fromarray(rgb).save(img_dir / f"{base}_leftImg8bit.png")
+    Image.fromarray(label).save(gt_dir / f"{base}_gtFine_labelIds.png")
+    if extras:  # what else a real download holds
+        Image.fromarray(np.dstack([rgb, np.full(label.shape, 255, np.uint8)])).save(gt_dir / f"{base}_gtFine_color.png")
+        Image.fromarray((label.astype(np.uint16) * 1000)).save(gt_dir / f"{base}_gtFine_instanceIds.png")
+        (gt_dir / f"{base}_gtFine_polygons.json").write_text(json.dumps({"imgHeight": label.shape[0], "imgWidth": label.shape[1], "objects": []}))
+        Image.fromarray(np.zeros_like(label)).save(gt_dir / f"{base}_gtFine_labelTrainIds.png")
+    return base
+
+
+@pytest.fixture
+def cityscapes_writer():
+    """(write_cityscapes_sample, cityscapes_label) for tests that add samples."""
+    return write_cityscapes_sample, cityscapes_label
+
+
+@pytest.fixture
+def cityscapes_root(tmp_path: Path) -> Path:
+    """3 train images in 2 cities, 2 val images, a test split whose labels hold only void ids."""
+    root = tmp_path / "cityscapes"
+    for i, city in enumerate(["aachen", "aachen", "bremen"]):
+        write_cityscapes_sample(root, "train", city, i, cityscapes_label(32, 64, i))
+    for i in range(2):
+        write_cityscapes_sample(root, "val", "frankfurt", i, cityscapes_label(32, 64, 10 + i))
+    write_cityscapes_sample(root, "test", "berlin", 0, np.full((32, 64), 1, np.uint8))
+    return root
+
+
+def write_mapillary_config(root: Path) -> None:
+    labels = [{"name": l.name, "readable": l.readable, "color": list(l.color), "instances": l.has_instances, "evaluate": l.evaluated}
+              for l in MAPILLARY_V2_LABELS]
+    (root / "config_v2.0.json").write_text(json.dumps({"labels": labels, "version": "2.0", "mapping": "mvd20"}))
+
+
+def write_mapillary_sample(root: Path, split_dir: str, key: str, label: np.ndarray) -> None:
+    (root / split_dir / "images").mkdir(parents=True, exist_ok=True)
+    (root / split_dir / "v2.0" / "labels").mkdir(parents=True, exist_ok=True)
+    rgb = np.stack([label, label, label], axis=-1).astype(np.uint8)
+    Image.fromarray(rgb).save(root / split_dir / "images" / f"{key}.jpg", quality=95)
+    png = Image.fromarray(label)
+    png.putpalette([c for l in MAPILLARY_V2_LABELS for c in l.color])
+    png.save(root / split_dir / "v2.0" / "labels" / f"{key}.png")
+
+
+@pytest.fixture
+def mapillary_root(tmp_path: Path) -> Path:
+    """2 training and 1 validation image; lane markings (35, 36) share one colour."""
+    root = tmp_path / "mapillary"
+    root.mkdir()
+    write_mapillary_config(root)
+    label = np.full((24, 40), 61, np.uint8)
+    label[12:] = 21
+    label[20:, :10] = 35
+    label[20:, 30:] = 36
+    label[0, 0] = 123
+    write_mapillary_sample(root, "training", "a" * 22, label)
+    write_mapillary_sample(root, "training", "b" * 22, label[::-1].copy())
+    write_mapillary_sample(root, "validation", "c" * 22, label)
+    return root

@@ -1,0 +1,1 @@
+"""The PyTorch trainer (built in a later issue)."""
