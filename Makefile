@@ -17,6 +17,8 @@ install: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/topics-data synthetic --out $(RUN)/data --train 300 --val 100 --height 256 --width 512 --seed 0 --overwrite
 	$(BIN)/topics-data stats $(RUN)/data --json $(RUN)/data-stats.json
+	$(BIN)/topics-train --data $(RUN)/data --out $(RUN)/topics-14-1 --protocol 14-1 --taxonomy h6 \
+		--epochs-base 20 --epochs-incremental 8 --json $(RUN)/topics-14-1.json
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

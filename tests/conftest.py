@@ -91,3 +91,31 @@ def mapillary_root(tmp_path: Path) -> Path:
     write_mapillary_sample(root, "training", "b" * 22, label[::-1].copy())
     write_mapillary_sample(root, "validation", "c" * 22, label)
     return root
+
+
+@pytest.fixture(scope="session")
+def tiny_synthetic(tmp_path_factory) -> Path:
+    """A small synthetic Cityscapes-format dataset in which every 14-1 class appears in training."""
+    from topics.data.synthetic import SyntheticConfig, generate_synthetic
+
+    out = tmp_path_factory.mktemp("tiny") / "data"
+    return generate_synthetic(out, SyntheticConfig(train=80, val=12, height=64, width=128, seed=1), workers=2)
+
+
+TINY_TRAINING = {
+    "model": {"width": 8, "aspp_channels": 16, "embed_dim": 8, "aspp_rates": [1, 2, 3]},
+    "schedule": {"epochs_base": 1, "epochs_incremental": 1, "batch_size": 4, "crop": [32, 64], "eval_batch_size": 6, "threads": 1},
+}
+
+
+@pytest.fixture
+def tiny_config():
+    """A RunConfig small enough for a test to train several steps in seconds."""
+    from topics.config import merge_config
+    from topics.trainer.config import RunConfig
+
+    def make(**overrides):
+        config = merge_config(RunConfig(), TINY_TRAINING)
+        return merge_config(config, overrides) if overrides else config
+
+    return make

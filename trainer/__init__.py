@@ -1,1 +1,1 @@
-"""The PyTorch trainer (built in a later issue)."""
+"""The PyTorch trainer: model, hyperbolic head, losses, CISS methods, incremental steps, checkpoints."""

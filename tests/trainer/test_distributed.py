@@ -1,0 +1,77 @@
+"""torchrun with 2 gloo processes on loopback trains the same model as one process with the same
+global batch (synchronised batch norm, globally normalised losses, strided global batches)."""
+
+import os
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import torch
+
+from topics.trainer.checkpoint import load_checkpoint
+
+PRESET = """
+[model]
+width = 8
+aspp_channels = 16
+embed_dim = 8
+aspp_rates = [1, 2, 3]
+[schedule]
+epochs_base = 1
+epochs_incremental = 1
+batch_size = 4
+crop = [32, 64]
+eval_batch_size = 6
+threads = 2
+[optim]
+# At the default rates this tiny model is chaotic: even 1 versus 2 threads in one process drift
+# apart within a few iterations. A small rate keeps rounding differences at rounding size
+# (measured: 5e-5 between thread counts, and between 1 and 2 processes), while a wrongly scaled
+# gradient would move weights by about 1e-2. No clipping: clipping would hide a scale error.
+lr_base = 0.00001
+lr_incremental = 0.00001
+grad_clip = 1e6
+"""
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def train(args, distributed: bool, env) -> subprocess.CompletedProcess:
+    script = str(Path(sys.executable).parent / "topics-train")
+    prefix = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node=2", "--master_addr=127.0.0.1",
+              f"--master_port={free_port()}", script] if distributed else [script]
+    return subprocess.run(prefix + args, capture_output=True, text=True, env=env, timeout=600)
+
+
+def close(a_path, b_path, atol):
+    a, b = load_checkpoint(a_path)["model"], load_checkpoint(b_path)["model"]
+    for name in a:
+        torch.testing.assert_close(b[name].float(), a[name].float(), rtol=1e-3, atol=atol, msg=f"{b_path.name} {name}")
+
+
+def test_two_processes_match_one_process_with_the_same_global_batch(tiny_synthetic, tmp_path):
+    preset = tmp_path / "p.toml"
+    preset.write_text(PRESET)
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    common = ["--data", str(tiny_synthetic), "--config", str(preset)]
+    single, ddp = tmp_path / "single", tmp_path / "ddp"
+    result = train(common + ["--out", str(single), "--steps", "0:1"], False, env)
+    assert result.returncode == 0, result.stderr
+    result = train(common + ["--out", str(ddp), "--steps", "0:0"], True, env)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert result.stdout.count("mIoU (%) on the val split") == 1, "only rank 0 prints"
+    close(single / "step0.pt", ddp / "step0.pt", atol=2e-4)
+    # The incremental step starts from the same base: L_rel on offsets near the origin is scale
+    # free, so it would amplify the base's rounding differences; from one start they stay tiny.
+    isolated = tmp_path / "ddp-step1"
+    isolated.mkdir()
+    for name in ("run.json", "step0.pt"):
+        (isolated / name).write_bytes((single / name).read_bytes())
+    result = train(common + ["--out", str(isolated), "--steps", "1:1"], True, env)
+    assert result.returncode == 0, result.stderr[-2000:]
+    close(single / "step1.pt", isolated / "step1.pt", atol=1e-5)

@@ -1,0 +1,67 @@
+import math
+
+import pytest
+import torch
+
+import geoopt
+from topics.trainer import poincare
+from topics.trainer.heads import EuclideanHead, HyperbolicHead, NewClassInit
+from topics.trainer.optim import RiemannianSGD, build_optimizer, poly_lambda
+
+
+def test_hyperbolic_head_is_the_clipped_mlr():
+    head = HyperbolicHead(8, 5, curvature=2.0, clip_radius=1.0)
+    with torch.no_grad():
+        head.offsets.copy_(torch.randn(5, 8) * 0.2)
+    f = torch.randn(2, 8, 3, 3) * 3
+    expected = poincare.mlr_logits(poincare.clip_features(f, 1.0), head.offsets, head.normals, c=2.0)
+    torch.testing.assert_close(head(f), expected)
+
+
+@pytest.mark.parametrize("make", [lambda: HyperbolicHead(8, 4, curvature=2.0, clip_radius=1.0), lambda: EuclideanHead(8, 4)])
+def test_growing_appends_classes_and_keeps_old_logits(make):
+    head = make()
+    f = torch.randn(1, 8, 2, 2)
+    before = head(f).detach()
+    head.grow([1, -1], NewClassInit.ORIGIN, torch.Generator().manual_seed(0))
+    after = head(f).detach()
+    assert after.shape[1] == 6
+    torch.testing.assert_close(after[:, :4], before)
+
+
+def test_parent_initialisation_starts_a_child_near_its_parent():
+    head = HyperbolicHead(8, 3, curvature=2.0, clip_radius=1.0)
+    with torch.no_grad():
+        head.offsets.copy_(torch.randn(3, 8) * 0.2)
+    head.grow([2], NewClassInit.PARENT, torch.Generator().manual_seed(0))
+    assert torch.equal(head.offsets[3], head.offsets[2])
+    cos = torch.nn.functional.cosine_similarity(head.normals[3], head.normals[2], dim=0)
+    assert cos > 0.95
+
+
+def test_riemannian_step_matches_geoopt_and_stays_in_the_ball():
+    torch.manual_seed(0)
+    start = poincare.project(torch.randn(4, 3), c=2.0, eps=0.3)  # inside the ball
+    grad = torch.randn(4, 3)
+    ours = torch.nn.Parameter(start.clone())
+    theirs = geoopt.ManifoldParameter(start.clone(), manifold=geoopt.PoincareBall(c=2.0))
+    ours.grad, theirs.grad = grad.clone(), grad.clone()
+    RiemannianSGD([{"params": [ours], "curvature": 2.0}], lr=0.1, momentum=0.0, weight_decay=0.0).step()
+    geoopt.optim.RiemannianSGD([theirs], lr=0.1).step()
+    torch.testing.assert_close(ours.data, theirs.data)
+    big = torch.nn.Parameter(torch.zeros(1, 3))
+    big.grad = torch.full((1, 3), -1e6)
+    RiemannianSGD([{"params": [big], "curvature": 2.0}], lr=1.0, momentum=0.9, weight_decay=0.0).step()
+    assert big.norm().item() < 1 / math.sqrt(2.0)
+
+
+def test_optimizer_puts_only_the_offsets_in_the_ball_group():
+    head = HyperbolicHead(4, 2, curvature=2.0, clip_radius=1.0)
+    opt = build_optimizer(head, head.ball_parameters(), 2.0, 0.1, 0.9, 1e-4)
+    assert [g["curvature"] for g in opt.param_groups] == [None, 2.0]
+    assert opt.param_groups[1]["params"][0] is head.offsets
+
+
+def test_poly_schedule_decays_to_zero():
+    f = poly_lambda(100, 0.9)
+    assert f(0) == 1.0 and f(100) == 0.0 and 0 < f(50) < 1

@@ -1,0 +1,173 @@
+"""``topics-train`` and ``topics-eval``.
+
+Configuration precedence: defaults < ``--config PRESET.toml`` < explicit options. A preset has
+the sections of ``RunConfig`` (``[model]``, ``[optim]``, ``[schedule]``, ``[method_options]``) and
+top-level keys; unknown keys are errors. ``--dry-run`` prints the resolved configuration as JSON.
+"""
+
+from __future__ import annotations
+
+import json
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from topics.cli import make_app, run_app
+
+train_app = make_app("Train the steps of a class-incremental protocol; one checkpoint per step.")
+eval_app = make_app("Evaluate a checkpoint on a split of a dataset.")
+
+
+def _parse_steps(text: str | None) -> tuple[int, int | None]:
+    from topics.errors import ConfigError
+
+    if text is None:
+        return 0, None
+    try:
+        first, _, last = text.partition(":")
+        return int(first), (int(last) if last else int(first))
+    except ValueError:
+        raise ConfigError(f"--steps must look like A:B (e.g. 0:1), got {text!r}") from None
+
+
+def _parse_size(text: str, option: str) -> list[int]:
+    from topics.errors import ConfigError
+
+    try:
+        height, width = (int(v) for v in text.lower().split("x"))
+        return [height, width]
+    except ValueError:
+        raise ConfigError(f"{option} must look like HxW (e.g. 128x256), got {text!r}") from None
+
+
+def _preset(path: Path | None) -> dict:
+    import tomllib
+
+    from topics.errors import ConfigError
+
+    if path is None:
+        return {}
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: cannot read preset ({exc})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
+
+
+def _cli_overrides(**options) -> dict:
+    """Nested overrides from the options the user actually passed (None = not given)."""
+    out: dict = {}
+    for dotted, value in options.items():
+        if value is None:
+            continue
+        *sections, key = dotted.split("__")
+        target = out
+        for section in sections:
+            target = target.setdefault(section, {})
+        target[key] = value
+    return out
+
+
+def _deep_update(base: dict, extra: dict) -> dict:
+    merged = dict(base)
+    for key, value in extra.items():
+        merged[key] = _deep_update(merged[key], value) if isinstance(value, dict) and isinstance(merged.get(key), dict) else value
+    return merged
+
+
+@contextmanager
+def _bar(description: str, total: int):
+    from tqdm import tqdm
+
+    from topics.trainer import distributed
+
+    with tqdm(total=total or None, desc=description, unit="it", leave=False, disable=None if distributed.is_main() else True) as bar:
+        yield bar
+
+
+@train_app.command()
+def train(
+    data: Path = typer.Option(..., help="Dataset folder (Cityscapes or Mapillary v2.0 layout)."),
+    out: Path = typer.Option(..., help="Run folder: step{t}.pt, metrics.json; an existing run resumes."),
+    dataset: Optional[str] = typer.Option(None, help="cityscapes (default) or mapillary."),
+    protocol: Optional[str] = typer.Option(None, help="Built-in protocol (14-1, 10-1, 7-18h, 7-5-4h, ...) or a file."),
+    taxonomy: Optional[str] = typer.Option(None, help="Built-in tree (h6, h4, h2, h3a, h4a, h5a) or a .tree file."),
+    method: Optional[str] = typer.Option(None, help="topics (default), finetune or joint."),
+    steps: Optional[str] = typer.Option(None, help="Steps to train, A:B inclusive (0 = base); default all."),
+    epochs: Optional[int] = typer.Option(None, help="Epochs of every step (sets base and incremental)."),
+    epochs_base: Optional[int] = typer.Option(None, help="Epochs of the base step."),
+    epochs_incremental: Optional[int] = typer.Option(None, help="Epochs of each incremental step."),
+    batch_size: Optional[int] = typer.Option(None, help="Global batch size."),
+    crop: Optional[str] = typer.Option(None, help="Training crop HxW."),
+    lr_base: Optional[float] = typer.Option(None, help="Learning rate of the base step."),
+    lr_incremental: Optional[float] = typer.Option(None, help="Learning rate of incremental steps."),
+    head: Optional[str] = typer.Option(None, help="hyperbolic or euclidean (default: the method's)."),
+    curvature: Optional[float] = typer.Option(None, help="Ball curvature c."),
+    threads: Optional[int] = typer.Option(None, help="CPU threads (shared by torchrun processes)."),
+    seed: Optional[int] = typer.Option(None, help="Seed of model initialisation and augmentation."),
+    config: Optional[Path] = typer.Option(None, help="Preset TOML file (explicit options override it)."),
+    dry_run: bool = typer.Option(False, help="Print the resolved configuration and exit."),
+    json_path: Optional[Path] = typer.Option(None, "--json", help="Also write the metrics here."),
+) -> None:
+    """Train TOPICS (or a baseline) on the steps of a protocol and print the per-step table."""
+    from topics.config import config_to_dict
+    from topics.files import atomic_write_text
+    from topics.trainer import distributed
+    from topics.trainer.config import RunConfig
+    from topics.trainer.methods import method_class
+    from topics.trainer.report import format_step_table
+    from topics.trainer.run import train_run
+
+    first, last = _parse_steps(steps)
+    cli = _cli_overrides(
+        dataset=dataset, protocol=protocol, taxonomy=taxonomy, method=method, seed=seed,
+        schedule__epochs_base=epochs_base if epochs_base is not None else epochs,
+        schedule__epochs_incremental=epochs_incremental if epochs_incremental is not None else epochs,
+        schedule__batch_size=batch_size, schedule__crop=_parse_size(crop, "--crop") if crop else None,
+        schedule__threads=threads, optim__lr_base=lr_base, optim__lr_incremental=lr_incremental,
+        model__head=head, model__curvature=curvature,
+    )
+    merged = _deep_update(_preset(config), cli)
+    chosen = merged.get("method", "topics")
+    if "head" not in merged.get("model", {}):
+        merged.setdefault("model", {})["head"] = method_class(chosen).default_head.value
+    run_config = RunConfig.from_dict(_deep_update(config_to_dict(RunConfig(method=chosen)), merged), "configuration")
+    if dry_run:
+        typer.echo(json.dumps(run_config.to_dict(), indent=1))
+        return
+    metrics = train_run(run_config, data, out, first, last, progress=_bar)
+    if distributed.is_main():
+        typer.echo(format_step_table(metrics))
+        if json_path:
+            atomic_write_text(json_path, json.dumps(metrics, indent=1))
+    distributed.shutdown()
+
+
+@eval_app.command()
+def evaluate(
+    checkpoint: Path = typer.Argument(..., help="A step checkpoint (RUN/step{t}.pt)."),
+    data: Path = typer.Option(..., help="Dataset folder."),
+    split: str = typer.Option("val", help="Split to evaluate: val (default), train or test."),
+    json_path: Optional[Path] = typer.Option(None, "--json", help="Also write the metrics here."),
+) -> None:
+    """Per-class IoU and the base / novel / all mIoU of a checkpoint."""
+    from topics.files import atomic_write_text
+    from topics.trainer.report import format_class_table
+    from topics.trainer.run import evaluate_checkpoint
+
+    metrics = evaluate_checkpoint(checkpoint, data, split, progress=_bar)
+    typer.echo(f"{checkpoint} (step {metrics['step']}) on {metrics['split']}, {metrics['images']} images")
+    typer.echo(format_class_table(metrics))
+    if json_path:
+        atomic_write_text(json_path, json.dumps(metrics, indent=1))
+
+
+def train_main() -> None:
+    raise SystemExit(run_app(train_app, prog_name="topics-train"))
+
+
+def eval_main() -> None:
+    raise SystemExit(run_app(eval_app, prog_name="topics-eval"))

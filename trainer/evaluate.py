@@ -1,0 +1,62 @@
+"""Evaluation of a model on full images: predictions at label resolution, a confusion matrix over
+the step's channels, and the step's metrics. Under DDP each process scores a shard and the
+confusion matrices are summed."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+import torch
+import torch.distributed as dist
+
+from topics.data.layout import Sample
+from topics.trainer.dataset import SegmentationSamples
+from topics.trainer.methods.base import Method, StepContext
+from topics.trainer.metrics import confusion_matrix
+from topics.trainer.model import SegmentationNet
+from topics.trainer.reduction import world_size
+
+
+@torch.no_grad()
+def predict(model: SegmentationNet, method: Method, ctx: StepContext, images: torch.Tensor) -> torch.Tensor:
+    """(B, 3, H, W) normalised images -> (B, H, W) predicted channels."""
+    out = model(images)
+    return method.decide(out.full_logits(images.shape[-2:]), ctx)
+
+
+@torch.no_grad()
+def evaluate_confusion(model: SegmentationNet, method: Method, ctx: StepContext, samples: Sequence[Sample],
+                       batch_size: int = 4, progress: Callable[[int], None] | None = None) -> np.ndarray:
+    """(C, C) confusion matrix of ``model`` on ``samples`` under the step's evaluation mapping."""
+    model.eval()
+    world = world_size()
+    rank = dist.get_rank() if world > 1 else 0
+    shard = list(samples)[rank::world]
+    data = SegmentationSamples(shard, ctx.step.eval_lut, cache=False)
+    confusion = np.zeros((ctx.step.num_classes, ctx.step.num_classes), dtype=np.int64)
+    for batch in _same_size_batches(data, batch_size):
+        images = torch.stack([image for image, _ in batch])
+        labels = torch.stack([label for _, label in batch])
+        predictions = predict(model, method, ctx, images)
+        confusion += confusion_matrix(labels.numpy(), predictions.numpy(), ctx.step.num_classes)
+        if progress:
+            progress(len(batch))
+    if world > 1:
+        total = torch.from_numpy(confusion)
+        dist.all_reduce(total)
+        confusion = total.numpy()
+    return confusion
+
+
+def _same_size_batches(data: SegmentationSamples, batch_size: int):
+    """Consecutive samples of one image size, at most ``batch_size`` at a time."""
+    batch: list = []
+    for index in range(len(data)):
+        item = data[index]
+        if batch and (len(batch) == batch_size or batch[0][0].shape != item[0].shape):
+            yield batch
+            batch = []
+        batch.append(item)
+    if batch:
+        yield batch

@@ -1,0 +1,30 @@
+"""CISS methods, one file each, against the contract in ``base``; looked up by name."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from topics.errors import ConfigError
+from topics.trainer.methods.base import Method, StepContext
+from topics.trainer.methods.finetune import FineTune
+from topics.trainer.methods.joint import Joint
+from topics.trainer.methods.topics import Topics
+
+METHODS: dict[str, type[Method]] = {m.name: m for m in (Topics, FineTune, Joint)}
+
+__all__ = ["METHODS", "Method", "StepContext", "make_method", "method_options_class"]
+
+
+def method_class(name: str) -> type[Method]:
+    try:
+        return METHODS[name]
+    except KeyError:
+        raise ConfigError(f"unknown method {name!r}; choose one of: {', '.join(METHODS)}") from None
+
+
+def method_options_class(name: str) -> type:
+    return method_class(name).Options
+
+
+def make_method(name: str, options: Any) -> Method:
+    return method_class(name)(options)

@@ -1,0 +1,87 @@
+"""TOPICS (Hindel, Cattaneo, Valada, RA-L 2025): hyperbolic hierarchical segmentation with
+pseudo-labels, hyperplane-relation distillation (L_rel) and radius preservation (L_dist).
+
+Step t loss: L_hier(new GT ∪ pseudo-labels) + w_rel·L_rel + w_dist·L_dist, with L_hier =
+5·tree-min + 1·per-level CE. Pseudo-labels replace background pixels by the old model's best class
+when its path probability exceeds 0.5 (else the pixel is ignored).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor
+
+from topics.errors import ConfigError
+from topics.trainer.decision import pseudo_labels
+from topics.trainer.heads import HyperbolicHead, NewClassInit
+from topics.trainer.hierarchical_loss import hierarchical_loss
+from topics.trainer.methods.base import Method, StepContext
+from topics.trainer.model import NetOutput, SegmentationNet
+from topics.trainer.radius_loss import radius_loss
+from topics.trainer.relation_loss import offset_plane_distances, relation_loss, relation_positives
+
+
+@dataclass(frozen=True, kw_only=True)
+class TopicsOptions:
+    tree_min_weight: float = 5.0
+    level_ce_weight: float = 1.0
+    relation_weight: float = 10.0
+    relation_top_k: int = 3
+    relation_tau: float = 0.07
+    radius_weight: float = 0.01
+    pseudo_labels: bool = True
+    pseudo_threshold: float = 0.5
+    new_class_init: NewClassInit = NewClassInit.ORIGIN
+
+    def __post_init__(self) -> None:
+        for name in ("tree_min_weight", "level_ce_weight", "relation_weight", "radius_weight"):
+            if getattr(self, name) < 0:
+                raise ConfigError(f"method_options.{name} must be >= 0, got {getattr(self, name)}")
+        if not 0 < self.relation_tau <= 10:
+            raise ConfigError(f"method_options.relation_tau must be in (0, 10], got {self.relation_tau}")
+        if not 0 < self.pseudo_threshold < 1:
+            raise ConfigError(f"method_options.pseudo_threshold must be in (0, 1), got {self.pseudo_threshold}")
+        if self.relation_top_k < 1:
+            raise ConfigError(f"method_options.relation_top_k must be >= 1, got {self.relation_top_k}")
+        object.__setattr__(self, "new_class_init", NewClassInit(self.new_class_init))
+
+
+class Topics(Method):
+    name = "topics"
+    Options = TopicsOptions
+
+    def init_new_classes(self, model: SegmentationNet, ctx: StepContext) -> None:
+        parents = [int(ctx.step.parent[c]) for c in ctx.step.new_classes]
+        model.grow(parents, self.options.new_class_init, ctx.generator)
+
+    def prepare(self, model: SegmentationNet, ctx: StepContext) -> None:
+        self.positives = None
+        head = ctx.old_model.head if ctx.old_model is not None else None
+        if isinstance(head, HyperbolicHead) and self.options.relation_weight > 0:
+            with torch.no_grad():
+                old = offset_plane_distances(head.offsets, head.normals, c=head.curvature)
+            self.positives = relation_positives(old, self.options.relation_top_k)
+
+    def loss(self, model: SegmentationNet, out: NetOutput, old_out: NetOutput | None, labels: Tensor,
+             ctx: StepContext) -> dict[str, Tensor]:
+        opts = self.options
+        if old_out is not None and opts.pseudo_labels:
+            with torch.no_grad():
+                old_logits = old_out.full_logits(labels.shape[-2:])
+                labels = pseudo_labels(labels, old_logits, ctx.old_decode, ctx.old_candidates, opts.pseudo_threshold)
+        logits = out.full_logits(labels.shape[-2:])
+        terms = hierarchical_loss(logits, labels, ctx.hierarchy, opts.tree_min_weight, opts.level_ce_weight)
+        if old_out is None:
+            return terms
+        num_old = ctx.step.num_old
+        if self.positives is not None:
+            head = model.head
+            current = offset_plane_distances(head.offsets[:num_old], head.normals[:num_old], c=head.curvature)
+            terms["relation"] = opts.relation_weight * relation_loss(current, self.positives, opts.relation_tau)
+        if opts.radius_weight > 0:
+            new_r = model.head.radius(out.embedding)
+            old_r = ctx.old_model.head.radius(old_out.embedding)
+            terms["radius"] = opts.radius_weight * radius_loss(new_r, old_r, labels, num_old)
+        return terms
