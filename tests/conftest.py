@@ -119,3 +119,25 @@ def tiny_config():
         return merge_config(config, overrides) if overrides else config
 
     return make
+
+
+@pytest.fixture(scope="session")
+def tiny_run(tiny_synthetic, tmp_path_factory) -> Path:
+    """A run folder with steps 0 and 1 of 14-1 trained on the tiny dataset."""
+    from topics.config import merge_config
+    from topics.trainer.config import RunConfig
+    from topics.trainer.run import train_run
+
+    run = tmp_path_factory.mktemp("run") / "tiny"
+    train_run(merge_config(RunConfig(), TINY_TRAINING), tiny_synthetic, run, 0, 1)
+    return run
+
+
+@pytest.fixture(scope="session")
+def tiny_onnx(tiny_run, tiny_synthetic, tmp_path_factory) -> Path:
+    """The tiny run's step-1 checkpoint exported with dynamic shapes."""
+    from topics.export.exporter import ExportConfig, export_checkpoint
+
+    out = tmp_path_factory.mktemp("onnx") / "tiny.onnx"
+    export_checkpoint(tiny_run / "step1.pt", out, ExportConfig(parity_images=2), tiny_synthetic)
+    return out

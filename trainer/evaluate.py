@@ -13,7 +13,7 @@ import torch.distributed as dist
 from topics.data.layout import Sample
 from topics.trainer.dataset import SegmentationSamples
 from topics.trainer.methods.base import Method, StepContext
-from topics.trainer.metrics import confusion_matrix
+from topics.metrics import confusion_matrix
 from topics.trainer.model import SegmentationNet
 from topics.trainer.reduction import world_size
 

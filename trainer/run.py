@@ -35,7 +35,7 @@ from topics.trainer.dataset import SegmentationSamples, focus_channels
 from topics.trainer.engine import TrainSettings, TrainState, to_training_layout, train_step
 from topics.trainer.evaluate import evaluate_confusion
 from topics.trainer.methods import Method, StepContext, make_method
-from topics.trainer.metrics import relative_degradation, step_metrics
+from topics.metrics import relative_degradation, step_metrics
 from topics.trainer.model import SegmentationNet
 
 log = logging.getLogger(__name__)

@@ -1,0 +1,154 @@
+"""The classifier head and the decision, folded into plain ONNX ops appended to the body's graph.
+
+Hyperbolic head (see ``topics.trainer.poincare``): with the per-class constants precomputed in
+float64, W_k = B_k·â_k + 2c·π_k·p_k, π_k = ⟨p_k, â_k⟩, B_k = 1 − c‖p_k‖², the logits are
+
+    n = ‖f‖, f' = f·min(1, r/n), n' = min(n, r), t = tanh(√c n'), x = f'·t/(√c n'), c s = t²,
+    ζ = (2‖a‖/√c) · asinh( 2√c (Conv1x1(x, W) − π(1 + c s)) / ((1 − c s)·B) ),
+
+one 1×1 convolution plus elementwise ops. The Euclidean head is one 1×1 convolution with bias.
+The decision (``decode_plan``) adds log σ(z) = Min(z, 0) − Softplus(−|z|) (onnxruntime's Sigmoid
+underflows to 0, so Log(Sigmoid) would give −inf), two 1×1 convolutions with fixed 0/1 weights
+(candidates, node paths), the hierarchy count, a Resize to the input size and ArgMax. Only
+standard-domain ops are used: no Einsum, no loops over classes.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import onnx
+from onnx import TensorProto, helper, numpy_helper
+
+from topics.export.decode_plan import DecodePlan
+
+EPS = 1e-12
+"""Norm floor of the folded head (matches poincare.NORM_FLOOR's role in float32)."""
+
+SCORES = "output/scores"
+"""Internal tensor (B, N, H, W): candidate log-probabilities at input size (parity checks read it)."""
+
+
+class GraphBuilder:
+    """Collects nodes and initializers with deterministic names under ``prefix``."""
+
+    def __init__(self, prefix: str) -> None:
+        self.prefix = prefix
+        self.nodes: list[onnx.NodeProto] = []
+        self.initializers: list[onnx.TensorProto] = []
+        self._count = 0
+
+    def const(self, name: str, value: np.ndarray) -> str:
+        full = f"{self.prefix}/{name}"
+        self.initializers.append(numpy_helper.from_array(np.asarray(value), full))
+        return full
+
+    def op(self, op_type: str, inputs: list[str], output: str | None = None, **attrs) -> str:
+        self._count += 1
+        name = f"{self.prefix}/{op_type}_{self._count}"
+        out = output or f"{name}:0"
+        self.nodes.append(helper.make_node(op_type, inputs, [out], name=name, **attrs))
+        return out
+
+
+
+def hyperbolic_constants(offsets: np.ndarray, normals: np.ndarray, c: float) -> dict[str, np.ndarray]:
+    """W (K, D), π (K,), B (K,), ‖a‖ (K,) computed in float64 from offsets p and normals a (K, D)."""
+    p, a = offsets.astype(np.float64), normals.astype(np.float64)
+    a_norm = np.maximum(np.linalg.norm(a, axis=1), 1e-15)
+    a_hat = a / a_norm[:, None]
+    pi = (p * a_hat).sum(axis=1)
+    b = 1.0 - c * (p * p).sum(axis=1)
+    w = b[:, None] * a_hat + 2.0 * c * pi[:, None] * p
+    return {"W": w, "pi": pi, "B": np.maximum(b, 1e-15), "a_norm": a_norm}
+
+
+def _col(values: np.ndarray) -> np.ndarray:
+    """(K,) -> (1, K, 1, 1) float32 for broadcasting over (B, K, h, w)."""
+    return np.asarray(values, dtype=np.float32).reshape(1, -1, 1, 1)
+
+
+def hyperbolic_head(g: GraphBuilder, f: str, offsets: np.ndarray, normals: np.ndarray, c: float, radius: float) -> str:
+    """Append the folded Poincaré MLR; returns the logits (B, K, h, w)."""
+    k = hyperbolic_constants(offsets, normals, c)
+    sqrt_c = math.sqrt(c)
+    norm = g.op("ReduceL2", [f, g.const("axes", np.array([1], np.int64))], keepdims=1)
+    one = g.const("one", np.array(1.0, np.float32))
+    safe = g.op("Max", [norm, g.const("eps", np.array(EPS, np.float32))])
+    scale = g.op("Min", [g.op("Div", [g.const("radius", np.array(radius, np.float32)), safe]), one])
+    clipped = g.op("Mul", [f, scale])
+    z = g.op("Mul", [g.op("Mul", [safe, scale]), g.const("sqrt_c", np.array(sqrt_c, np.float32))])
+    t = g.op("Tanh", [z])
+    x = g.op("Mul", [clipped, g.op("Div", [t, z])])
+    cs = g.op("Mul", [t, t])
+    y = g.op("Conv", [x, g.const("W", k["W"].astype(np.float32)[:, :, None, None])])
+    numerator = g.op("Sub", [y, g.op("Mul", [g.const("pi", _col(k["pi"])), g.op("Add", [cs, one])])])
+    denominator = g.op("Mul", [g.op("Sub", [one, cs]), g.const("B", _col(k["B"]))])
+    argument = g.op("Div", [g.op("Mul", [numerator, g.const("two_sqrt_c", np.array(2 * sqrt_c, np.float32))]), denominator])
+    return g.op("Mul", [g.op("Asinh", [argument]), g.const("scale", _col(2 * k["a_norm"] / sqrt_c))])
+
+
+def euclidean_head(g: GraphBuilder, f: str, weight: np.ndarray, bias: np.ndarray) -> str:
+    return g.op("Conv", [f, g.const("W", weight.astype(np.float32)[:, :, None, None]), g.const("b", bias.astype(np.float32))])
+
+
+def log_sigmoids(g: GraphBuilder, z: str) -> tuple[str, str]:
+    """(log σ(z), log σ(−z)) = (Min(z, 0) − s, Min(−z, 0) − s) with s = Softplus(−|z|)."""
+    zero = g.const("zero", np.array(0.0, np.float32))
+    soft = g.op("Softplus", [g.op("Neg", [g.op("Abs", [z])])])
+    positive = g.op("Sub", [g.op("Min", [z, zero]), soft])
+    negative = g.op("Sub", [g.op("Min", [g.op("Neg", [z]), zero]), soft])
+    return positive, negative
+
+
+def decision(hier: GraphBuilder, g: GraphBuilder, logits: str, image: str, plan: DecodePlan,
+             static_size: tuple[int, int] | None) -> dict[str, str]:
+    """Append the decision: the log-space hierarchy at the output stride (nodes of ``hier``), then
+    upsampling and the per-pixel outputs (nodes of ``g``); returns the output names."""
+    positive, negative = log_sigmoids(hier, logits)
+    both = hier.op("Concat", [positive, negative], axis=1)
+    scores = hier.op("Conv", [both, hier.const("decode", plan.decode[:, :, None, None])])
+    path = hier.op("Conv", [positive, hier.const("path", plan.path[:, :, None, None])])
+    qualifying = _qualifying_counts(hier, path, scores, plan)
+    size = _output_size(g, scores, image, static_size)
+    full = g.op("Resize", [scores, "", "", size], output=SCORES, mode="linear", coordinate_transformation_mode="half_pixel")
+    counts = g.op("Resize", [qualifying, "", "", size], mode="nearest", coordinate_transformation_mode="asymmetric", nearest_mode="floor")
+    labels = g.op("ArgMax", [full], axis=1, keepdims=1)
+    best = g.op("ReduceMax", [full, g.const("axis1", np.array([1], np.int64))], keepdims=1)
+    depth = g.op("Cast", [g.op("GatherElements", [counts, labels], axis=1)], to=TensorProto.INT64)
+    flat = g.op("Add", [g.op("Mul", [labels, g.const("stride", np.array(plan.max_depth + 1, np.int64))]), depth])
+    hierarchy = g.op("Gather", [g.const("node_of", plan.node_of.reshape(-1)), flat], axis=0)
+    squeeze = g.const("squeeze_axis", np.array([1], np.int64))
+    return {
+        "labels": g.op("Squeeze", [labels, squeeze], output="labels"),
+        "confidence": g.op("Squeeze", [g.op("Exp", [best]), squeeze], output="confidence"),
+        "hierarchy": g.op("Squeeze", [hierarchy, squeeze], output="hierarchy"),
+        "scores": full,
+    }
+
+
+def _qualifying_counts(g: GraphBuilder, path: str, scores: str, plan: DecodePlan) -> str:
+    """(B, N, h, w) float: per candidate, the number of path nodes with log-probability ≥ log τ."""
+    shape = g.op("Shape", [path])
+    pad_shape = g.op("Concat", [g.op("Slice", [shape, g.const("s0", np.array([0], np.int64)), g.const("s1", np.array([1], np.int64))]),
+                                g.const("one_i", np.array([1], np.int64)),
+                                g.op("Slice", [shape, g.const("s2", np.array([2], np.int64)), g.const("s4", np.array([4], np.int64))])], axis=0)
+    minus_inf = g.op("Expand", [g.const("minus_inf", np.array(-np.inf, np.float32)), pad_shape])
+    padded = g.op("Concat", [path, minus_inf], axis=1)
+    gathered = g.op("Gather", [padded, g.const("path_index", plan.path_index)], axis=1)  # (B, N·Dmax, h, w)
+    grouped = g.op("Reshape", [gathered, g.const("group", np.array([0, plan.num_candidates, plan.max_depth, -1], np.int64))])
+    passed = g.op("Cast", [g.op("GreaterOrEqual", [grouped, g.const("log_tau", np.array(math.log(plan.threshold), np.float32))])],
+                  to=TensorProto.FLOAT)
+    counts = g.op("ReduceSum", [passed, g.const("axis2", np.array([2], np.int64))], keepdims=0)  # (B, N, h·w)
+    return g.op("Reshape", [counts, g.op("Shape", [scores])])
+
+
+def _output_size(g: GraphBuilder, scores: str, image: str, static_size: tuple[int, int] | None) -> str:
+    """Resize target (B, N, H, W): the image's height and width (constants for a static export)."""
+    batch_channels = g.op("Slice", [g.op("Shape", [scores]), g.const("b0", np.array([0], np.int64)), g.const("b2", np.array([2], np.int64))])
+    if static_size is not None:
+        height_width = g.const("hw", np.array(static_size, np.int64))
+    else:
+        height_width = g.op("Slice", [g.op("Shape", [image]), g.const("h1", np.array([1], np.int64)), g.const("h3", np.array([3], np.int64))])
+    return g.op("Concat", [batch_channels, height_width], axis=0)

@@ -1,0 +1,57 @@
+"""The deployed pipeline in PyTorch, with the model's own (unfolded) head: the parity reference
+of the ONNX export and the "PyTorch eager" contender of the runtime benchmarks.
+
+Input: (B, H, W, 3) uint8 RGB. Output: ``labels`` (B, H, W) int64 candidate index, ``confidence``
+(B, H, W) float32, ``hierarchy`` (B, H, W) int64 node index or −1, and ``scores`` (B, N, H, W),
+the candidates' log-probabilities at input size. See ``decode_plan`` for the semantics.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from topics.data.augment import IMAGENET_MEAN, IMAGENET_STD
+from topics.export.decode_plan import DecodePlan
+from topics.trainer.decision import stable_logsigmoid
+from topics.trainer.model import SegmentationNet
+
+
+def preprocess(image: Tensor) -> Tensor:
+    """(B, H, W, 3) uint8 RGB -> (B, 3, H, W) float32 normalised with the ImageNet statistics."""
+    mean = torch.from_numpy(IMAGENET_MEAN).view(1, 3, 1, 1)
+    std = torch.from_numpy(IMAGENET_STD).view(1, 3, 1, 1)
+    return (image.permute(0, 3, 1, 2).float() / 255.0 - mean) / std
+
+
+class ReferencePipeline(nn.Module):
+    def __init__(self, model: SegmentationNet, plan: DecodePlan) -> None:
+        super().__init__()
+        self.model = model.eval()
+        self.register_buffer("decode", torch.from_numpy(plan.decode))
+        self.register_buffer("path", torch.from_numpy(plan.path))
+        self.register_buffer("path_index", torch.from_numpy(plan.path_index))
+        self.register_buffer("node_of", torch.from_numpy(plan.node_of.reshape(-1)))
+        self.max_depth = plan.max_depth
+        self.log_threshold = math.log(plan.threshold)
+
+    @torch.no_grad()
+    def forward(self, image: Tensor) -> dict[str, Tensor]:
+        z = self.model(preprocess(image)).logits
+        positive, negative = stable_logsigmoid(z), stable_logsigmoid(-z)
+        scores = torch.einsum("nc,bchw->bnhw", self.decode, torch.cat([positive, negative], dim=1))
+        path = torch.einsum("vc,bchw->bvhw", self.path, positive)
+        padded = torch.cat([path, torch.full_like(path[:, :1], float("-inf"))], dim=1)
+        batch, _, height, width = z.shape
+        per_depth = padded[:, self.path_index].view(batch, -1, self.max_depth, height, width)
+        qualifying = (per_depth >= self.log_threshold).float().sum(dim=2)
+        size = image.shape[1:3]
+        scores = F.interpolate(scores, size=size, mode="bilinear", align_corners=False)
+        qualifying = F.interpolate(qualifying, size=size, mode="nearest")
+        best, labels = scores.max(dim=1, keepdim=True)
+        depth = qualifying.gather(1, labels).long()
+        hierarchy = self.node_of[labels * (self.max_depth + 1) + depth]
+        return {"labels": labels[:, 0], "confidence": best[:, 0].exp(), "hierarchy": hierarchy[:, 0], "scores": scores}

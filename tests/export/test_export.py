@@ -1,0 +1,154 @@
+"""topics-export on a trained tiny checkpoint: standard ops, parity, metadata, OpenCV, INT8, bad input."""
+
+import json
+
+import cv2
+import numpy as np
+import onnx
+import onnxruntime as ort
+import pytest
+
+from topics.cli import run_app
+from topics.errors import CheckFailedError
+from topics.export.cli import app
+from topics.export.exporter import ExportConfig, export_checkpoint
+from topics.onnx_metadata import ModelMetadata
+
+ALLOWED_OPS = {
+    "Abs", "Add", "ArgMax", "Asinh", "Cast", "Concat", "Conv", "Div", "Exp", "Expand", "Gather", "GatherElements",
+    "GreaterOrEqual", "Max", "Min", "Mul", "Neg", "Range", "ReduceL2", "ReduceMax", "ReduceMean", "ReduceSum", "Relu",
+    "Reshape", "Resize", "Shape", "Slice", "Softplus", "Sqrt", "Squeeze", "Sub", "Tanh", "Transpose", "Unsqueeze",
+}
+
+
+def cli(argv, capsys):
+    code = run_app(app, argv)
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def session(path):
+    return ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+
+
+def test_graph_uses_only_standard_ops_in_a_single_file(tiny_onnx):
+    model = onnx.load(str(tiny_onnx))
+    assert {n.op_type for n in model.graph.node} <= ALLOWED_OPS
+    assert {n.domain for n in model.graph.node} <= {"", "ai.onnx"}
+    assert [o.domain for o in model.opset_import if o.domain not in ("",)] == [] and model.opset_import[0].version == 18
+    assert not (tiny_onnx.parent / (tiny_onnx.name + ".data")).exists()
+    assert model.ir_version <= 10
+    onnx.checker.check_model(model, full_check=True)
+    assert [o.name for o in model.graph.output] == ["labels", "confidence", "hierarchy"]
+
+
+def test_metadata_describes_classes_nodes_preprocessing_and_parity(tiny_onnx):
+    props = session(tiny_onnx).get_modelmeta().custom_metadata_map
+    meta = ModelMetadata.from_props(props)
+    assert [c.name for c in meta.classes][:2] == ["void", "road"] and meta.classes[-1].name == "truck"
+    assert meta.classes[-1].label_ids == (27,) and meta.classes[1].color == (128, 64, 128)
+    assert meta.nodes[0].name == "void" and meta.step == 1 and meta.protocol["name"] == "14-1"
+    assert meta.preprocessing["layout"] == "NHWC" and meta.preprocessing["dtype"] == "uint8"
+    assert meta.parity["label_agreement"] >= 0.999 and meta.parity["max_logprob_diff"] <= 1e-3
+    assert all(json.loads(v) is not None for v in props.values())
+
+
+@pytest.mark.parametrize("size", [(64, 128), (48, 96)])
+def test_parity_holds_at_two_input_sizes(tiny_run, tmp_path, size):
+    _, report = export_checkpoint(tiny_run / "step1.pt", tmp_path / "m.onnx", ExportConfig(parity_images=2, static_size=size))
+    assert report.label_agreement >= 0.999 and report.max_logprob_diff <= 1e-3
+    outputs = session(tmp_path / "m.onnx").run(None, {"image": np.zeros((1, *size, 3), np.uint8)})
+    assert [o.shape for o in outputs] == [(1, *size)] * 3
+
+
+def test_dynamic_export_runs_any_size_and_batch(tiny_onnx):
+    labels, confidence, hierarchy = session(tiny_onnx).run(None, {"image": np.zeros((3, 40, 72, 3), np.uint8)})
+    assert labels.shape == (3, 40, 72) and labels.dtype == np.int64
+    assert ((confidence > 0) & (confidence <= 1)).all()
+    assert hierarchy.min() >= -1
+
+
+def test_node_names_carry_stages_and_no_local_paths(tiny_onnx):
+    model = onnx.load(str(tiny_onnx))
+    stages = {n.name.split("/")[0] for n in model.graph.node}
+    assert stages == {"preprocess", "backbone", "decoder", "head", "hierarchy", "output"}
+    assert str(__import__("pathlib").Path.cwd()) not in model.SerializeToString().decode("latin-1")
+
+
+def test_exporting_twice_gives_identical_bytes(tiny_run, tmp_path):
+    for name in ("a", "b"):
+        export_checkpoint(tiny_run / "step0.pt", tmp_path / f"{name}.onnx", ExportConfig(parity_images=1))
+    assert (tmp_path / "a.onnx").read_bytes() == (tmp_path / "b.onnx").read_bytes()
+
+
+def test_opencv_dnn_agrees_with_onnxruntime_on_the_static_export(tiny_run, tiny_synthetic, tmp_path):
+    path = tmp_path / "static.onnx"
+    export_checkpoint(tiny_run / "step1.pt", path, ExportConfig(parity_images=1, static_size=(64, 128)), tiny_synthetic)
+    from topics.data.layout import find_samples
+    from topics.images import read_image
+
+    net = cv2.dnn.readNetFromONNX(str(path))
+    agree = total = 0
+    for sample in find_samples(tiny_synthetic, "cityscapes", "val")[:4]:
+        image = read_image(sample.image)
+        net.setInput(image[None])
+        names = net.getUnconnectedOutLayersNames()
+        opencv = net.forward(names)[list(names).index("labels")].astype(np.int64)
+        reference = session(path).run(["labels"], {"image": image[None]})[0]
+        agree += int((opencv == reference).sum())
+        total += reference.size
+    assert agree / total >= 0.999
+
+
+def test_int8_copy_keeps_the_head_in_fp32_and_reports_against_fp32(tiny_run, tiny_synthetic, tmp_path, capsys):
+    out = tmp_path / "m.onnx"
+    code, stdout, err = cli([str(tiny_run / "step1.pt"), "-o", str(out), "--int8", "--calib", str(tiny_synthetic),
+                             "--calib-images", "4", "--parity-images", "1", "--data", str(tiny_synthetic)], capsys)
+    assert code == 0, err
+    int8 = onnx.load(str(out.with_suffix(".int8.onnx")))
+    ops = [n.op_type for n in int8.graph.node]
+    assert "QuantizeLinear" in ops and "DequantizeLinear" in ops
+    assert not any(n.op_type == "QuantizeLinear" and n.name.startswith(("head/", "hierarchy/", "output/")) for n in int8.graph.node)
+    meta = ModelMetadata.from_props({p.key: p.value for p in int8.metadata_props})
+    assert meta.quantization["activations"] == "QUInt8"
+    assert "INT8" in stdout and "mIoU" in stdout
+
+
+def test_failing_parity_gate_leaves_no_file(tiny_run, tmp_path):
+    with pytest.raises(CheckFailedError, match="parity gate failed"):
+        export_checkpoint(tiny_run / "step0.pt", tmp_path / "m.onnx", ExportConfig(parity_images=1, max_logprob_diff=0.0))
+    assert list(tmp_path.iterdir()) == []
+
+
+class Payload:
+    def __init__(self, marker):
+        self.marker = marker
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))
+
+
+def test_bad_inputs_are_one_line_errors_without_partial_files(tiny_run, tmp_path, capsys):
+    (tmp_path / "notes.txt").write_text("not a checkpoint")
+    import torch
+
+    torch.save({"kind": "topics-checkpoint", "x": Payload(str(tmp_path / "pwned"))}, tmp_path / "evil.pt")
+    cases = [
+        ([str(tmp_path / "notes.txt"), "-o", str(tmp_path / "a.onnx")], "not a readable checkpoint"),
+        ([str(tmp_path / "evil.pt"), "-o", str(tmp_path / "a.onnx")], "refused to load"),
+        ([str(tiny_run / "step0.pt"), "-o", str(tmp_path / "missing" / "a.onnx")], "output directory does not exist"),
+        ([str(tiny_run / "step0.pt"), "-o", str(tmp_path / "a.onnx"), "--int8"], "--int8 needs calibration images"),
+        ([str(tiny_run / "step0.pt"), "-o", str(tmp_path / "a.txt")], "must end in .onnx"),
+        ([str(tiny_run / "step0.pt"), "-o", str(tmp_path / "a.onnx"), "--static", "big"], "--static must look like HxW"),
+    ]
+    for argv, message in cases:
+        code, _, err = cli(argv, capsys)
+        assert code == 2 and message in err and err.count("\n") == 1, (argv, err)
+    assert not (tmp_path / "pwned").exists()
+    assert not list(tmp_path.glob("*.onnx"))
+
+
+def test_unwritable_output_directory_is_refused(tiny_run, capsys):
+    # /proc refuses new files even to root, unlike a chmod-ed folder
+    code, _, err = cli([str(tiny_run / "step0.pt"), "-o", "/proc/topics-model.onnx"], capsys)
+    assert code == 2 and "not writable" in err
