@@ -18,11 +18,13 @@ IGNORE_INDEX = 255
 
 @dataclass(frozen=True)
 class DatasetSpec:
-    """A dataset's label table. ``void_ids`` are the ids that form the background class."""
+    """A dataset's label table. ``void_ids`` are the ids that form the background class;
+    ``unlabeled_id`` is the id label maps use for "no class"."""
 
     name: str
     labels: tuple[DatasetLabel, ...]
     void_ids: tuple[int, ...]
+    unlabeled_id: int
 
     @cached_property
     def by_id(self) -> dict[int, DatasetLabel]:
@@ -37,8 +39,8 @@ class DatasetSpec:
         return self.by_id[label_id].name
 
 
-CITYSCAPES = DatasetSpec(name="cityscapes", labels=CITYSCAPES_LABELS, void_ids=(0,))
-MAPILLARY = DatasetSpec(name="mapillary", labels=MAPILLARY_V2_LABELS, void_ids=(118, 119, 120, 121, 122, 123))
+CITYSCAPES = DatasetSpec(name="cityscapes", labels=CITYSCAPES_LABELS, void_ids=(0,), unlabeled_id=0)
+MAPILLARY = DatasetSpec(name="mapillary", labels=MAPILLARY_V2_LABELS, void_ids=(118, 119, 120, 121, 122, 123), unlabeled_id=123)
 
 DATASETS: dict[str, DatasetSpec] = {spec.name: spec for spec in (CITYSCAPES, MAPILLARY)}
 

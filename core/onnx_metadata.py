@@ -20,13 +20,16 @@ PREFIX = "topics."
 
 @dataclass(frozen=True)
 class ClassEntry:
-    """One predictable class: output index ``index`` of the ``labels`` map."""
+    """One predictable class: value ``index`` of the ``labels`` output. ``label_ids`` are the dataset
+    ids it stands for, ``output_id`` the one written to label maps, ``node`` its entry in ``nodes``."""
 
     index: int
     name: str
     label_ids: tuple[int, ...]
+    output_id: int
     color: tuple[int, int, int]
     task: int
+    node: int
 
 
 @dataclass(frozen=True)
@@ -87,8 +90,8 @@ class ModelMetadata:
             raise MetadataError(f"{source}: metadata format version {values.get('format_version')!r}; this runtime reads {FORMAT_VERSION}")
         try:
             return cls(
-                classes=tuple(ClassEntry(int(c["index"]), str(c["name"]), tuple(int(i) for i in c["label_ids"]),
-                                         tuple(int(v) for v in c["color"]), int(c["task"])) for c in values["classes"]),
+                classes=tuple(ClassEntry(int(c["index"]), str(c["name"]), tuple(int(i) for i in c["label_ids"]), int(c["output_id"]),
+                                         tuple(int(v) for v in c["color"]), int(c["task"]), int(c["node"])) for c in values["classes"]),
                 nodes=tuple(NodeEntry(int(n["index"]), str(n["name"]), int(n["parent"]), int(n["depth"])) for n in values["nodes"]),
                 dataset=str(values["dataset"]),
                 preprocessing=dict(values["preprocessing"]),

@@ -57,9 +57,12 @@ def export_body(model: SegmentationNet, static_size: tuple[int, int] | None) -> 
 
 
 def tag_stages(graph: onnx.GraphProto) -> None:
-    """Prefix node names with their stage (preprocess/, backbone/, decoder/) and drop torch's
-    per-node annotations, which hold stack traces with local file paths (exports must not depend
-    on where the toolkit is installed)."""
+    """Prefix node *and* intermediate tensor names with their stage (preprocess/, backbone/,
+    decoder/): onnxruntime names the nodes it fuses after their output tensors, so profiles keep
+    the stage. Torch's per-node annotations are dropped; they hold stack traces with local file
+    paths, and an export must not depend on where the toolkit is installed."""
+    keep = {value.name for value in graph.input} | {value.name for value in graph.output}
+    renamed: dict[str, str] = {}
     for node in graph.node:
         scopes = next((p.value for p in node.metadata_props if p.key == "pkg.torch.onnx.name_scopes"), "")
         if "model.backbone" in scopes:
@@ -70,3 +73,12 @@ def tag_stages(graph: onnx.GraphProto) -> None:
             stage = "preprocess"
         node.name = f"{stage}/{node.name}"
         del node.metadata_props[:]
+        for i, output in enumerate(node.output):
+            if output and output not in keep:
+                renamed[output] = f"{stage}/{output}"
+                node.output[i] = renamed[output]
+    for node in graph.node:
+        for i, name in enumerate(node.input):
+            node.input[i] = renamed.get(name, name)
+    for value in graph.value_info:
+        value.name = renamed.get(value.name, value.name)

@@ -115,8 +115,10 @@ def make_metadata(record: dict, space: ProtocolStep, plan: DecodePlan, config: E
     classes = []
     for index, channel in enumerate(space.candidates):
         ids = tuple(int(i) for i in np.flatnonzero(space.eval_lut == channel))
-        color = dataset.by_id[ids[0]].color if ids else (0, 0, 0)
-        classes.append(ClassEntry(index, space.names[channel], ids, tuple(color), int(space.task_of_class[channel])))
+        # the background writes the dataset's "unlabeled" id; other classes their smallest id
+        output_id = dataset.unlabeled_id if channel == 0 else ids[0]
+        color = dataset.by_id[output_id].color
+        classes.append(ClassEntry(index, space.names[channel], ids, output_id, tuple(color), int(space.task_of_class[channel]), int(channel)))
     nodes = tuple(NodeEntry(c, space.names[c], int(space.parent[c]), int(space.ancestor_matrix[c].sum())) for c in range(space.num_classes))
     from topics.data.augment import IMAGENET_MEAN, IMAGENET_STD
 

@@ -41,6 +41,10 @@ class GraphBuilder:
 
     def const(self, name: str, value: np.ndarray) -> str:
         full = f"{self.prefix}/{name}"
+        taken = {t.name for t in self.initializers}
+        k = 2
+        while full in taken:
+            full, k = f"{self.prefix}/{name}_{k}", k + 1
         self.initializers.append(numpy_helper.from_array(np.asarray(value), full))
         return full
 
@@ -105,18 +109,21 @@ def log_sigmoids(g: GraphBuilder, z: str) -> tuple[str, str]:
 def decision(hier: GraphBuilder, g: GraphBuilder, logits: str, image: str, plan: DecodePlan,
              static_size: tuple[int, int] | None) -> dict[str, str]:
     """Append the decision: the log-space hierarchy at the output stride (nodes of ``hier``), then
-    upsampling and the per-pixel outputs (nodes of ``g``); returns the output names."""
+    upsampling and the per-pixel outputs (nodes of ``g``); returns the output names.
+
+    Only the scores are upsampled over all candidates; the hierarchy count of the chosen candidate
+    is read from the low-resolution counts at the pixel's nearest cell, one gather per pixel.
+    """
     positive, negative = log_sigmoids(hier, logits)
     both = hier.op("Concat", [positive, negative], axis=1)
     scores = hier.op("Conv", [both, hier.const("decode", plan.decode[:, :, None, None])])
     path = hier.op("Conv", [positive, hier.const("path", plan.path[:, :, None, None])])
-    qualifying = _qualifying_counts(hier, path, scores, plan)
+    counts = _qualifying_counts(hier, path, scores, plan)
     size = _output_size(g, scores, image, static_size)
     full = g.op("Resize", [scores, "", "", size], output=SCORES, mode="linear", coordinate_transformation_mode="half_pixel")
-    counts = g.op("Resize", [qualifying, "", "", size], mode="nearest", coordinate_transformation_mode="asymmetric", nearest_mode="floor")
-    labels = g.op("ArgMax", [full], axis=1, keepdims=1)
-    best = g.op("ReduceMax", [full, g.const("axis1", np.array([1], np.int64))], keepdims=1)
-    depth = g.op("Cast", [g.op("GatherElements", [counts, labels], axis=1)], to=TensorProto.INT64)
+    labels = g.op("ArgMax", [full], axis=1, keepdims=1)  # (B, 1, H, W)
+    best = g.op("GatherElements", [full, labels], axis=1)
+    depth = _count_at_pixels(g, counts, labels, size, plan)
     flat = g.op("Add", [g.op("Mul", [labels, g.const("stride", np.array(plan.max_depth + 1, np.int64))]), depth])
     hierarchy = g.op("Gather", [g.const("node_of", plan.node_of.reshape(-1)), flat], axis=0)
     squeeze = g.const("squeeze_axis", np.array([1], np.int64))
@@ -126,6 +133,30 @@ def decision(hier: GraphBuilder, g: GraphBuilder, logits: str, image: str, plan:
         "hierarchy": g.op("Squeeze", [hierarchy, squeeze], output="hierarchy"),
         "scores": full,
     }
+
+
+def _count_at_pixels(g: GraphBuilder, counts: str, labels: str, size: str, plan: DecodePlan) -> str:
+    """(B, 1, H, W) int64: counts[b, labels, cell(y, x)] with cell = (⌊y·h/H⌋, ⌊x·w/W⌋), the
+    nearest low-resolution cell (onnx Resize 'asymmetric' + 'floor', torch 'nearest')."""
+    low = g.op("Shape", [counts])  # (B, N, h, w)
+    h, w = (g.op("Slice", [low, g.const(f"l{i}", np.array([i], np.int64)), g.const(f"l{i + 1}", np.array([i + 1], np.int64))]) for i in (2, 3))
+    big_h, big_w = (g.op("Slice", [size, g.const(f"o{i}", np.array([i], np.int64)), g.const(f"o{i + 1}", np.array([i + 1], np.int64))]) for i in (2, 3))
+
+    def cells(small: str, big: str) -> str:
+        ratio = g.op("Div", [g.op("Cast", [small], to=TensorProto.FLOAT), g.op("Cast", [big], to=TensorProto.FLOAT)])
+        steps = g.op("Range", [g.const("zero_f", np.array(0.0, np.float32)), g.op("Cast", [g.op("Squeeze", [big])], to=TensorProto.FLOAT),
+                               g.const("one_f", np.array(1.0, np.float32))])
+        return g.op("Cast", [g.op("Floor", [g.op("Mul", [steps, ratio])])], to=TensorProto.INT64)
+
+    rows = g.op("Unsqueeze", [g.op("Mul", [cells(h, big_h), w]), g.const("ax1", np.array([1], np.int64))])  # (H, 1)
+    cell = g.op("Add", [rows, cells(w, big_w)])  # (H, W): index into the flattened h·w grid
+    per_class = g.op("Mul", [h, w])
+    index = g.op("Add", [g.op("Mul", [labels, per_class]), cell])  # (B, 1, H, W) into the (N·h·w) counts
+    batch = g.op("Slice", [low, g.const("c0", np.array([0], np.int64)), g.const("c1", np.array([1], np.int64))])
+    flat_counts = g.op("Reshape", [counts, g.op("Concat", [batch, g.const("minus1", np.array([-1], np.int64))], axis=0)])
+    flat_index = g.op("Reshape", [index, g.op("Concat", [batch, g.const("minus1b", np.array([-1], np.int64))], axis=0)])
+    picked = g.op("GatherElements", [flat_counts, flat_index], axis=1)  # (B, H·W)
+    return g.op("Cast", [g.op("Reshape", [picked, g.op("Shape", [labels])])], to=TensorProto.INT64)
 
 
 def _qualifying_counts(g: GraphBuilder, path: str, scores: str, plan: DecodePlan) -> str:

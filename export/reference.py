@@ -27,6 +27,15 @@ def preprocess(image: Tensor) -> Tensor:
     return (image.permute(0, 3, 1, 2).float() / 255.0 - mean) / std
 
 
+def nearest_cells(low: Tensor, size: tuple[int, int]) -> Tensor:
+    """(B, N, h, w) -> (B, N, H, W), each pixel taking cell (⌊y·h/H⌋, ⌊x·w/W⌋) (float32 ratios,
+    as the ONNX graph computes them)."""
+    height, width = size
+    rows = torch.floor(torch.arange(height, dtype=torch.float32) * (low.shape[2] / height)).long()
+    cols = torch.floor(torch.arange(width, dtype=torch.float32) * (low.shape[3] / width)).long()
+    return low[:, :, rows][:, :, :, cols]
+
+
 class ReferencePipeline(nn.Module):
     def __init__(self, model: SegmentationNet, plan: DecodePlan) -> None:
         super().__init__()
@@ -50,8 +59,7 @@ class ReferencePipeline(nn.Module):
         qualifying = (per_depth >= self.log_threshold).float().sum(dim=2)
         size = image.shape[1:3]
         scores = F.interpolate(scores, size=size, mode="bilinear", align_corners=False)
-        qualifying = F.interpolate(qualifying, size=size, mode="nearest")
         best, labels = scores.max(dim=1, keepdim=True)
-        depth = qualifying.gather(1, labels).long()
+        depth = nearest_cells(qualifying, size).gather(1, labels).long()
         hierarchy = self.node_of[labels * (self.max_depth + 1) + depth]
         return {"labels": labels[:, 0], "confidence": best[:, 0].exp(), "hierarchy": hierarchy[:, 0], "scores": scores}

@@ -15,7 +15,7 @@ from topics.export.exporter import ExportConfig, export_checkpoint
 from topics.onnx_metadata import ModelMetadata
 
 ALLOWED_OPS = {
-    "Abs", "Add", "ArgMax", "Asinh", "Cast", "Concat", "Conv", "Div", "Exp", "Expand", "Gather", "GatherElements",
+    "Abs", "Add", "ArgMax", "Asinh", "Cast", "Concat", "Conv", "Div", "Exp", "Expand", "Floor", "Gather", "GatherElements",
     "GreaterOrEqual", "Max", "Min", "Mul", "Neg", "Range", "ReduceL2", "ReduceMax", "ReduceMean", "ReduceSum", "Relu",
     "Reshape", "Resize", "Shape", "Slice", "Softplus", "Sqrt", "Squeeze", "Sub", "Tanh", "Transpose", "Unsqueeze",
 }

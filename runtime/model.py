@@ -1,0 +1,116 @@
+"""An exported topics model under onnxruntime: session, metadata and the resize policy.
+
+Resize policy. A model exported with dynamic shapes runs at the image's own size, except that an
+image whose longer side exceeds ``max_side`` (default 2048) is first scaled down to that side,
+keeping its aspect ratio, and an image with a side under 32 pixels is scaled up to 32. A static
+model runs at its fixed size. In every case the outputs are resized back to the original size:
+nearest neighbour for the label and hierarchy maps, bilinear for the confidence.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import onnxruntime as ort
+
+from topics.errors import MetadataError
+from topics.onnx_metadata import ModelMetadata
+
+MIN_SIDE = 32
+DEFAULT_MAX_SIDE = 2048
+
+
+@dataclass
+class Prediction:
+    """Per-pixel outputs at the original image size: ``labels`` (class indices), ``confidence`` and
+    ``hierarchy`` (node indices, −1 for none); ``seconds`` is the model time for this image."""
+
+    labels: np.ndarray
+    confidence: np.ndarray
+    hierarchy: np.ndarray
+    seconds: float
+
+
+def session_options(threads: int, profile_prefix: str | None = None) -> ort.SessionOptions:
+    options = ort.SessionOptions()
+    options.intra_op_num_threads = threads
+    options.inter_op_num_threads = 1
+    options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
+    options.log_severity_level = 3
+    if profile_prefix:
+        options.enable_profiling = True
+        options.profile_file_prefix = profile_prefix
+    return options
+
+
+class SegmentationModel:
+    """A loaded model. ``MetadataError`` when the file is not ONNX, not ours, or broken."""
+
+    def __init__(self, path: str | Path, threads: int = 2, max_side: int = DEFAULT_MAX_SIDE, profile_prefix: str | None = None) -> None:
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise MetadataError(f"{self.path}: no such model file")
+        start = time.perf_counter()
+        try:
+            self.session = ort.InferenceSession(str(self.path), session_options(threads, profile_prefix), providers=["CPUExecutionProvider"])
+        except Exception as exc:  # onnxruntime raises its own exception types for unreadable models
+            raise MetadataError(f"{self.path}: not a readable ONNX model ({str(exc).splitlines()[0][:160]})") from None
+        self.load_seconds = time.perf_counter() - start
+        self.metadata = ModelMetadata.from_props(self.session.get_modelmeta().custom_metadata_map, str(self.path))
+        self._check_io()
+        static = self.metadata.preprocessing.get("static_size")
+        self.static_size = tuple(static) if static else None
+        self.max_side = max_side
+        self.output_ids = np.array([c.output_id for c in self.metadata.classes], dtype=np.uint8)
+        self.colors = np.array([c.color for c in self.metadata.classes], dtype=np.uint8)
+        self.class_nodes = np.array([c.node for c in self.metadata.classes], dtype=np.int64)
+
+    def _check_io(self) -> None:
+        inputs = [i.name for i in self.session.get_inputs()]
+        outputs = [o.name for o in self.session.get_outputs()]
+        if inputs != ["image"] or outputs[:3] != ["labels", "confidence", "hierarchy"]:
+            raise MetadataError(f"{self.path}: inputs {inputs} / outputs {outputs} are not those of a topics export")
+
+    def input_size(self, height: int, width: int) -> tuple[int, int]:
+        """The (height, width) the model runs at for an image of this size (the resize policy)."""
+        if self.static_size:
+            return self.static_size
+        scale = min(1.0, self.max_side / max(height, width))
+        scale = max(scale, MIN_SIDE / min(height, width))
+        return max(MIN_SIDE, round(height * scale)), max(MIN_SIDE, round(width * scale))
+
+    def prepare(self, image: np.ndarray) -> np.ndarray:
+        """(H, W, 3) uint8 RGB -> the model input at ``input_size``."""
+        size = self.input_size(*image.shape[:2])
+        if size != image.shape[:2]:
+            interpolation = cv2.INTER_AREA if size[0] < image.shape[0] else cv2.INTER_LINEAR
+            image = cv2.resize(image, (size[1], size[0]), interpolation=interpolation)
+        return np.ascontiguousarray(image)
+
+    def run(self, batch: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """One session run on (B, h, w, 3) uint8; returns the three maps and the seconds taken."""
+        start = time.perf_counter()
+        labels, confidence, hierarchy = self.session.run(["labels", "confidence", "hierarchy"], {"image": batch})
+        return labels, confidence, hierarchy, time.perf_counter() - start
+
+    def predict(self, images: list[np.ndarray]) -> list[Prediction]:
+        """Predictions at the original sizes; images of one prepared size run as one batch."""
+        prepared = [self.prepare(im) for im in images]
+        if len({p.shape for p in prepared}) != 1:
+            return [self.predict([im])[0] for im in images]
+        labels, confidence, hierarchy, seconds = self.run(np.stack(prepared))
+        per_image = seconds / len(images)
+        return [self._restore(labels[i], confidence[i], hierarchy[i], im.shape[:2], per_image) for i, im in enumerate(images)]
+
+    @staticmethod
+    def _restore(labels, confidence, hierarchy, size, seconds) -> Prediction:
+        if labels.shape != tuple(size):
+            height, width = size
+            labels = cv2.resize(labels.astype(np.int32), (width, height), interpolation=cv2.INTER_NEAREST)
+            hierarchy = cv2.resize(hierarchy.astype(np.int32), (width, height), interpolation=cv2.INTER_NEAREST)
+            confidence = cv2.resize(confidence, (width, height), interpolation=cv2.INTER_LINEAR)
+        return Prediction(labels.astype(np.int64), confidence.astype(np.float32), hierarchy.astype(np.int64), seconds)
