@@ -148,7 +148,9 @@ def export_checkpoint(checkpoint: Path, out: Path, config: ExportConfig, data: P
     """Export, gate on parity (``CheckFailedError`` otherwise) and write ``out`` atomically."""
     check_output_path(out)
     record = load_checkpoint(checkpoint)
-    space, _, run_config = step_from_checkpoint(record)
+    space, method, run_config = step_from_checkpoint(record)
+    if not method.exportable:
+        raise ExportError(f"{checkpoint}: method {method.name!r} decides in a way topics-export cannot fold (see its docstring)")
     model = model_from_checkpoint(record).eval()
     plan = plan_decode(space, config.hierarchy_threshold)
     proto = build_onnx(model, space, plan, config.static_size)

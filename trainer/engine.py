@@ -118,11 +118,11 @@ def train_step(model: SegmentationNet, wrapped: nn.Module, method: Method, ctx: 
 def _iteration(model, wrapped, method, ctx, data, indices, optimizer, settings) -> dict[str, float]:
     images, labels = collate(data, indices)
     labels = labels[:, :: settings.loss_stride, :: settings.loss_stride]
-    out = wrapped(images)
+    out = method.outputs(model, images, wrapped(images))
     old_out = None
     if ctx.old_model is not None:
         with torch.no_grad():
-            old_out = ctx.old_model(images)
+            old_out = method.outputs(ctx.old_model, images, ctx.old_model(images))
     terms = method.loss(model, out, old_out, labels, ctx)
     loss = sum(terms.values())
     optimizer.zero_grad(set_to_none=True)

@@ -21,7 +21,7 @@ from topics.trainer.reduction import world_size
 @torch.no_grad()
 def predict(model: SegmentationNet, method: Method, ctx: StepContext, images: torch.Tensor) -> torch.Tensor:
     """(B, 3, H, W) normalised images -> (B, H, W) predicted channels."""
-    out = model(images)
+    out = method.outputs(model, images, model(images))
     return method.decide(out.full_logits(images.shape[-2:]), ctx)
 
 

@@ -241,8 +241,8 @@ def _train_and_evaluate(plan: RunPlan, index: int, out: Path, progress: Progress
     torch.manual_seed(config.seed * 1000 + space.step)
     model, ctx = _build_step_model(plan, index, out, generator)
     resume = _resume_state(out, space, plan, model)
-    plan.method.prepare(model, ctx)
     data = step_dataset(plan, index)
+    plan.method.prepare(model, ctx, data)
     samples = data.samples
     settings = TrainSettings(config.schedule.epochs(space.step if not plan.method.joint else 0), config.schedule.batch_size,
                              config.optim.lr(space.step if not plan.method.joint else 0), config.optim.momentum,

@@ -5,12 +5,17 @@ from __future__ import annotations
 from typing import Any
 
 from topics.errors import ConfigError
+from topics.trainer.methods.awt import MiBAWT
 from topics.trainer.methods.base import Method, StepContext
+from topics.trainer.methods.dkd import DKD
 from topics.trainer.methods.finetune import FineTune
 from topics.trainer.methods.joint import Joint
+from topics.trainer.methods.microseg import MicroSeg
+from topics.trainer.methods.mib import MiB
+from topics.trainer.methods.plop import PLOP
 from topics.trainer.methods.topics import Topics
 
-METHODS: dict[str, type[Method]] = {m.name: m for m in (Topics, FineTune, Joint)}
+METHODS: dict[str, type[Method]] = {m.name: m for m in (Topics, FineTune, Joint, MiB, PLOP, MiBAWT, DKD, MicroSeg)}
 
 __all__ = ["METHODS", "Method", "StepContext", "make_method", "method_options_class"]
 

@@ -59,6 +59,7 @@ class Method:
     Options: ClassVar[type]
     joint: ClassVar[bool] = False  # True: train the last step's classes offline, in one step
     default_head: ClassVar[HeadKind] = HeadKind.HYPERBOLIC  # used unless the user picks a head
+    exportable: ClassVar[bool] = True  # False: its decision needs more than topics-export folds
 
     def __init__(self, options: Any) -> None:
         self.options = options
@@ -73,12 +74,17 @@ class Method:
         parents = [int(ctx.step.parent[c]) for c in ctx.step.new_classes]
         model.grow(parents, NewClassInit.ORIGIN, ctx.generator)
 
-    def prepare(self, model: SegmentationNet, ctx: StepContext) -> None:
-        """Precompute what the step needs from the old model (default: nothing)."""
+    def prepare(self, model: SegmentationNet, ctx: StepContext, data: Any) -> None:
+        """Precompute what the step needs from the old model and the step's training samples
+        ``data`` (a ``SegmentationSamples``), before the optimiser is built (default: nothing)."""
 
     def train_mode(self, model: SegmentationNet) -> None:
         """Put the model in training mode (a method may keep parts frozen)."""
         model.train()
+
+    def outputs(self, model: SegmentationNet, images: Tensor, out: NetOutput) -> NetOutput:
+        """The network output the method works with (default: unchanged); called on every forward."""
+        return out
 
     def loss(self, model: SegmentationNet, out: NetOutput, old_out: NetOutput | None, labels: Tensor,
              ctx: StepContext) -> dict[str, Tensor]:

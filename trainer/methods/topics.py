@@ -9,11 +9,15 @@ when its path probability exceeds 0.5 (else the pixel is ignored).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import Enum
+from typing import Any
 
 import torch
+import torch.nn.functional as F
 from torch import Tensor
 
 from topics.errors import ConfigError
+from topics.trainer.ablation_losses import flat_bce, margin_loss, path_bce, path_cross_entropy
 from topics.trainer.decision import pseudo_labels
 from topics.trainer.heads import HyperbolicHead, NewClassInit
 from topics.trainer.hierarchical_loss import hierarchical_loss
@@ -21,6 +25,14 @@ from topics.trainer.methods.base import Method, StepContext
 from topics.trainer.model import NetOutput, SegmentationNet
 from topics.trainer.radius_loss import radius_loss
 from topics.trainer.relation_loss import offset_plane_distances, relation_loss, relation_positives
+
+
+class HierarchicalLoss(str, Enum):
+    TREE_MIN = "tree-min"  # TOPICS: 5·tree-min + 1·per-level CE
+    TREE_MIN_MARGIN = "tree-min+margin"  # + HSSN's tree-triplet margin on the embedding
+    PATH_BCE = "hierarchical-bce"  # BCE on path probabilities of the classes
+    PATH_CE = "hierarchical-ce"  # softmax CE on path log-probabilities
+    FLAT_BCE = "flat-bce"  # independent sigmoids over a flat class space (no taxonomy)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -34,6 +46,8 @@ class TopicsOptions:
     pseudo_labels: bool = True
     pseudo_threshold: float = 0.5
     new_class_init: NewClassInit = NewClassInit.ORIGIN
+    hierarchical_loss: HierarchicalLoss = HierarchicalLoss.TREE_MIN
+    margin_weight: float = 0.5
 
     def __post_init__(self) -> None:
         for name in ("tree_min_weight", "level_ce_weight", "relation_weight", "radius_weight"):
@@ -46,17 +60,22 @@ class TopicsOptions:
         if self.relation_top_k < 1:
             raise ConfigError(f"method_options.relation_top_k must be >= 1, got {self.relation_top_k}")
         object.__setattr__(self, "new_class_init", NewClassInit(self.new_class_init))
+        object.__setattr__(self, "hierarchical_loss", HierarchicalLoss(self.hierarchical_loss))
 
 
 class Topics(Method):
     name = "topics"
     Options = TopicsOptions
 
+    @property
+    def flat(self) -> bool:
+        return self.options.hierarchical_loss is HierarchicalLoss.FLAT_BCE
+
     def init_new_classes(self, model: SegmentationNet, ctx: StepContext) -> None:
         parents = [int(ctx.step.parent[c]) for c in ctx.step.new_classes]
         model.grow(parents, self.options.new_class_init, ctx.generator)
 
-    def prepare(self, model: SegmentationNet, ctx: StepContext) -> None:
+    def prepare(self, model: SegmentationNet, ctx: StepContext, data: Any) -> None:
         self.positives = None
         head = ctx.old_model.head if ctx.old_model is not None else None
         if isinstance(head, HyperbolicHead) and self.options.relation_weight > 0:
@@ -72,7 +91,7 @@ class Topics(Method):
                 old_logits = old_out.full_logits(labels.shape[-2:])
                 labels = pseudo_labels(labels, old_logits, ctx.old_decode, ctx.old_candidates, opts.pseudo_threshold)
         logits = out.full_logits(labels.shape[-2:])
-        terms = hierarchical_loss(logits, labels, ctx.hierarchy, opts.tree_min_weight, opts.level_ce_weight)
+        terms = self._hierarchy_terms(out, logits, labels, ctx)
         if old_out is None:
             return terms
         num_old = ctx.step.num_old
@@ -84,4 +103,18 @@ class Topics(Method):
             new_r = model.head.radius(out.embedding)
             old_r = ctx.old_model.head.radius(old_out.embedding)
             terms["radius"] = opts.radius_weight * radius_loss(new_r, old_r, labels, num_old)
+        return terms
+
+    def _hierarchy_terms(self, out: NetOutput, logits: Tensor, labels: Tensor, ctx: StepContext) -> dict[str, Tensor]:
+        opts, kind = self.options, self.options.hierarchical_loss
+        if kind is HierarchicalLoss.PATH_BCE:
+            return {"path_bce": path_bce(logits, labels, ctx.decode, ctx.candidates)}
+        if kind is HierarchicalLoss.PATH_CE:
+            return {"path_ce": path_cross_entropy(logits, labels, ctx.decode, ctx.candidates)}
+        if kind is HierarchicalLoss.FLAT_BCE:
+            return {"flat_bce": flat_bce(logits, labels)}
+        terms = hierarchical_loss(logits, labels, ctx.hierarchy, opts.tree_min_weight, opts.level_ce_weight)
+        if kind is HierarchicalLoss.TREE_MIN_MARGIN:
+            small = F.interpolate(labels[:, None].float(), size=out.embedding.shape[-2:], mode="nearest")[:, 0].long()
+            terms["margin"] = opts.margin_weight * margin_loss(out.embedding, small, torch.from_numpy(ctx.step.parent))
         return terms
