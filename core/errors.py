@@ -55,3 +55,7 @@ class CheckFailedError(TopicsError):
     """A numerical or quality check failed (parity gate, NaN loss, threshold)."""
 
     exit_code = ExitCode.CHECK_FAILED
+
+
+class NonFiniteError(CheckFailedError):
+    """A tensor that must be finite holds NaN or infinity."""

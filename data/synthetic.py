@@ -81,8 +81,9 @@ def generate_synthetic(out: str | Path, config: SyntheticConfig, *, overwrite: b
         out.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise DataError(f"{out.parent}: cannot create the output's parent folder ({exc.strerror})") from None
+    for stale in (*out.parent.glob(f".{out.name}.partial-*"), *out.parent.glob(f".{out.name}.old-*")):
+        shutil.rmtree(stale, ignore_errors=True)  # left by a generation that was killed
     staging = out.parent / f".{out.name}.partial-{os.getpid()}"
-    shutil.rmtree(staging, ignore_errors=True)
     staging.mkdir()
     try:
         if config.format is DataFormat.MAPILLARY:

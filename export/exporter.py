@@ -23,7 +23,7 @@ from topics.export.body import export_body
 from topics.export.decode_plan import DecodePlan, plan_decode
 from topics.export.fold import GraphBuilder, decision, euclidean_head, hyperbolic_head
 from topics.export.parity import ParityReport, check_parity, parity_images
-from topics.files import atomic_path
+from topics.files import atomic_path, remove_stale_temporaries
 from topics.onnx_metadata import ClassEntry, ModelMetadata, NodeEntry
 from topics.protocol import ProtocolStep
 from topics.trainer.checkpoint import load_checkpoint
@@ -147,6 +147,7 @@ def attach_metadata(proto: onnx.ModelProto, metadata: ModelMetadata) -> None:
 def export_checkpoint(checkpoint: Path, out: Path, config: ExportConfig, data: Path | None = None) -> tuple[onnx.ModelProto, ParityReport]:
     """Export, gate on parity (``CheckFailedError`` otherwise) and write ``out`` atomically."""
     check_output_path(out)
+    remove_stale_temporaries(out.parent, out.stem)
     record = load_checkpoint(checkpoint)
     space, method, run_config = step_from_checkpoint(record)
     if not method.exportable:

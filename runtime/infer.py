@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from topics.errors import DataError
-from topics.files import atomic_write_text
+from topics.files import atomic_write_text, remove_stale_temporaries
 from topics.images import read_image
 from topics.runtime.latency import latency_summary
 from topics.runtime.model import Prediction, SegmentationModel
@@ -59,6 +59,7 @@ def infer_folder(inputs: Path, model: SegmentationModel, out: Path, batch: int =
     """Run ``model`` on every image under ``inputs``; write outputs and ``out/summary.json``."""
     files = list_inputs(inputs, recursive)
     out.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(out)
     taken: set[str] = {"summary"}
     records, skipped, pending = [], [], []
     for path in files:

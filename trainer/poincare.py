@@ -39,6 +39,8 @@ import math
 import torch
 from torch import Tensor
 
+from topics.errors import NonFiniteError
+
 NORM_FLOOR = 1e-15
 """Smallest norm we divide by."""
 
@@ -49,32 +51,47 @@ TANH_CLAMP = 15.0
 """tanh(15) is 1 to float64 precision; larger arguments only cost accuracy in cosh²."""
 
 
+def require_finite(tensor: Tensor, what: str) -> Tensor:
+    """``tensor`` unchanged; ``NonFiniteError`` when it holds NaN or ±inf (never propagate those)."""
+    if not torch.isfinite(tensor).all():
+        bad = (~torch.isfinite(tensor)).sum().item()
+        raise NonFiniteError(f"{what} holds {bad} NaN or infinite values; the hyperbolic maths needs finite inputs")
+    return tensor
+
+
 def robust_norm(v: Tensor, dim: int, keepdim: bool = True) -> Tensor:
     """Euclidean norm along ``dim`` that neither overflows nor underflows in float32.
 
-    ‖v‖ = m · ‖v / m‖ with m = max|v| (clamped to ≥ NORM_FLOOR). Same shape as ``v`` with ``dim``
+    ‖v‖ = m · ‖v / m‖ with m = max|v| (m = 1 for the zero vector). Same shape as ``v`` with ``dim``
     reduced to size 1 (``keepdim``).
     """
-    scale = v.abs().amax(dim=dim, keepdim=True).clamp_min(NORM_FLOOR)
+    # ‖v‖ = m‖v/m‖ for any m > 0, so m carries no gradient; detaching it avoids inf/inf in backward
+    scale = v.detach().abs().amax(dim=dim, keepdim=True)
+    scale = torch.where(scale > 0, scale, torch.ones_like(scale))
     norm = scale * torch.linalg.vector_norm(v / scale, dim=dim, keepdim=True)
     return norm if keepdim else norm.squeeze(dim)
 
 
 def clip_features(f: Tensor, radius: float, dim: int = 1) -> Tensor:
-    """Guo et al.'s feature clipping: f · min(1, r/‖f‖). Any shape; ``dim`` is the embedding axis."""
-    norm = robust_norm(f, dim)
-    return f * torch.clamp(radius / norm.clamp_min(NORM_FLOOR), max=1.0)
+    """Guo et al.'s feature clipping: f · min(1, r/‖f‖). Any shape; ``dim`` is the embedding axis.
+
+    ``NonFiniteError`` for NaN or infinite features."""
+    norm = robust_norm(require_finite(f, "features"), dim)
+    # r·(f/‖f‖) rather than f·(r/‖f‖): the gradient of the latter sums f·grad over the embedding,
+    # which overflows float32 for huge features
+    unit = f / norm.clamp_min(NORM_FLOOR)
+    return torch.where(norm > radius, radius * unit, f)
 
 
 def expmap0(f: Tensor, *, c: float, dim: int = 1) -> Tensor:
     """Exponential map at the origin: x = tanh(√c‖f‖) · f / (√c‖f‖).
 
-    Any shape, embedding on ``dim``; ‖f‖ is clamped to ≥ NORM_FLOOR (so f = 0 maps to 0 with finite
-    gradients) and √c‖f‖ to ≤ TANH_CLAMP. The result is strictly inside the ball for finite f
-    once clipped (see ``clip_features``).
+    Any shape, embedding on ``dim``; √c‖f‖ is clamped to ≥ NORM_FLOOR, so f = 0 maps to 0 with
+    finite gradients. √c‖x‖ = tanh(√c‖f‖) ≤ 1, reaching 1 (the boundary) in float32 from about
+    √c‖f‖ = 9 on: clip features first (``clip_features``), or ``project`` the result.
     """
     sqrt_c = math.sqrt(c)
-    z = (sqrt_c * robust_norm(f, dim)).clamp(NORM_FLOOR, TANH_CLAMP)
+    z = (sqrt_c * robust_norm(require_finite(f, "features"), dim)).clamp_min(NORM_FLOOR)
     return f * (torch.tanh(z) / z)
 
 
@@ -155,7 +172,8 @@ def hyperplane_distance(f: Tensor, p: Tensor, a: Tensor, *, c: float) -> Tensor:
 
 def mlr_logits(f: Tensor, p: Tensor, a: Tensor, *, c: float) -> Tensor:
     """Poincaré MLR logits ζ_k = 2‖a_k‖ · d(expmap0(f); p_k, a_k). Shapes as ``hyperplane_distance``."""
-    a_norm = robust_norm(a, dim=-1).squeeze(-1)
+    require_finite(p, "class offsets")
+    a_norm = robust_norm(require_finite(a, "class normals"), dim=-1).squeeze(-1)
     return 2.0 * a_norm[None, :, None, None] * hyperplane_distance(f, p, a, c=c)
 
 

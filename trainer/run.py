@@ -24,7 +24,7 @@ from topics.data.augment import AugmentConfig
 from topics.data.label_index import LabelIndex, build_label_index
 from topics.data.layout import Sample, find_samples
 from topics.errors import CheckpointError, ConfigError, DataError
-from topics.files import atomic_write_text
+from topics.files import atomic_write_text, remove_stale_temporaries
 from topics.image_split import check_step_coverage, split_holdout, step_images
 from topics.protocol import Protocol, ProtocolStep, load_protocol, plan_protocol
 from topics.taxonomy import Taxonomy, load_taxonomy
@@ -101,6 +101,8 @@ def check_run_dir(out: Path, config: RunConfig) -> None:
     """Create ``out`` with run.json, or verify that an existing run used the same configuration."""
     record = out / "run.json"
     mine = config.to_dict()
+    if distributed.is_main():
+        remove_stale_temporaries(out)  # left by a writer killed mid-write
     if record.is_file():
         theirs = json.loads(record.read_text(encoding="utf-8"))
         diff = _first_difference(theirs, mine)

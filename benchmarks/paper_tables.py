@@ -1,0 +1,358 @@
+"""Regenerate the paper's tables on the synthetic benchmark: methods x protocols, ablations,
+per-step plots and a report on the paper's claims. One command; every run resumes.
+
+    .venv/bin/python benchmarks/paper_tables.py --out runs/paper --quick     # about 20 minutes
+    .venv/bin/python benchmarks/paper_tables.py --out runs/paper             # hours; rerun to resume
+
+Every experiment is one ``topics-train`` run folder under OUT/runs/; an interrupted command reruns
+only what is missing. The same schedule applies to every method (CPU-sized versions of each
+method's defaults). Outputs: OUT/report.md (tables and claims), OUT/results.json, OUT/*.png.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+PROTOCOLS = ("14-1", "10-1", "7-18h", "7-5-4h")
+METHODS = ("finetune", "mib", "plop", "mib-awt", "dkd", "microseg", "topics")
+EUCLIDEAN = {"finetune", "mib", "plop", "mib-awt", "dkd", "microseg"}
+GROUP_NAMES = {"14-1": ("1-14", "15-19"), "10-1": ("1-10", "11-19"), "7-18h": ("1-7", "8-25"), "7-5-4h": ("1-7", "8-25")}
+
+
+@dataclass(frozen=True)
+class Mode:
+    train: int
+    val: int
+    epochs_base: int
+    epochs_incremental: int
+    seeds: tuple[int, ...]
+    protocols: tuple[str, ...]
+    methods: tuple[str, ...]
+    ablations: bool
+
+
+QUICK = Mode(train=120, val=40, epochs_base=4, epochs_incremental=2, seeds=(0,), protocols=("14-1", "7-18h"),
+             methods=("finetune", "mib", "topics"), ablations=True)
+FULL = Mode(train=300, val=100, epochs_base=12, epochs_incremental=6, seeds=(0, 1, 2), protocols=PROTOCOLS,
+            methods=METHODS, ablations=True)
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One run: a method on a protocol with extra ``topics-train`` options."""
+
+    name: str
+    protocol: str
+    method: str
+    seed: int = 0
+    options: tuple[str, ...] = ()
+    preset: dict = field(default_factory=dict, compare=False, hash=False)
+    base_from: str | None = None  # reuse step 0 of that experiment (same base training)
+
+
+def ablations(mode: Mode) -> dict[str, list[tuple[str, Experiment]]]:
+    """Ablation tables on 14-1 (seed 0): (row label, experiment) per table."""
+    topics = Experiment("topics_14-1_s0", "14-1", "topics")
+    share = topics.name
+
+    def variant(name, preset=None, options=(), base=None):
+        return Experiment(f"abl_{name}", "14-1", "topics", 0, tuple(options), preset or {}, base)
+
+    flat_eu = {"model": {"head": "euclidean"}, "method_options": {"hierarchical_loss": "flat-bce"}}
+    return {
+        "elements": [
+            ("Euclidean, no PL, flat BCE", variant("eu_nopl", {**flat_eu, "method_options": {**flat_eu["method_options"], "pseudo_labels": False,
+                                                                                              "relation_weight": 0.0, "radius_weight": 0.0}})),
+            ("Euclidean, PL, flat BCE", variant("eu_pl", {**flat_eu, "method_options": {**flat_eu["method_options"], "relation_weight": 0.0, "radius_weight": 0.0}},
+                                                base="abl_eu_nopl")),
+            ("hyperbolic, PL, flat BCE", variant("hy_pl", {"method_options": {"hierarchical_loss": "flat-bce", "relation_weight": 0.0, "radius_weight": 0.0}})),
+            ("hyperbolic, PL, L_hier", variant("hy_pl_hier", {"method_options": {"relation_weight": 0.0, "radius_weight": 0.0}}, base=share)),
+            ("  + L_dist", variant("hy_dist", {"method_options": {"relation_weight": 0.0}}, base=share)),
+            ("  + L_rel (TOPICS)", topics),
+            ("TOPICS without L_dist", variant("no_dist", {"method_options": {"radius_weight": 0.0}}, base=share)),
+        ],
+        "hierarchical loss": [
+            ("flat BCE", variant("hy_pl_flatbce", {"method_options": {"hierarchical_loss": "flat-bce"}})),
+            ("hierarchical BCE", variant("loss_hbce", {"method_options": {"hierarchical_loss": "hierarchical-bce"}})),
+            ("hierarchical CE", variant("loss_hce", {"method_options": {"hierarchical_loss": "hierarchical-ce"}})),
+            ("tree-min", topics),
+            ("tree-min + margin", variant("loss_margin", {"method_options": {"hierarchical_loss": "tree-min+margin"}})),
+        ],
+        "curvature": [(f"c = {c}", variant(f"c{c}", options=("--curvature", str(c))) if c != 2.0 else topics)
+                      for c in (0.1, 1.0, 2.0, 5.0, 10.0)],
+        "taxonomy": [(name.upper(), variant(f"tax_{name}", options=("--taxonomy", name)) if name != "h6" else topics)
+                     for name in ("h2", "h3a", "h4", "h4a", "h5a", "h6")],
+        "incremental schedule": [
+            ("lr 0.01, base epochs (default)", topics),
+            ("lr 0.001", variant("lr0.001", options=("--lr-incremental", "0.001"), base=share)),
+            ("lr 0.05", variant("lr0.05", options=("--lr-incremental", "0.05"), base=share)),
+            (f"{2 * mode.epochs_incremental} incremental epochs", variant("epochs2x", options=("--epochs-incremental", str(2 * mode.epochs_incremental)), base=share)),
+        ],
+        "new-class initialisation": [
+            ("origin (reference)", topics),
+            ("parent", variant("init_parent", {"method_options": {"new_class_init": "parent"}}, base=share)),
+        ],
+    }
+
+
+def main_experiments(mode: Mode) -> list[Experiment]:
+    runs = []
+    for protocol in mode.protocols:
+        for seed in mode.seeds:
+            for method in (*mode.methods, "joint"):
+                runs.append(Experiment(f"{method}_{protocol}_s{seed}", protocol, method, seed))
+    return runs
+
+
+def toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
+    return repr(value)
+
+
+def write_preset(path: Path, preset: dict) -> None:
+    lines = []
+    for section, values in preset.items():
+        lines.append(f"[{section}]")
+        lines += [f"{key} = {toml_value(value)}" for key, value in values.items()]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def run(experiment: Experiment, data: Path, out: Path, mode: Mode, log) -> dict:
+    folder = out / "runs" / experiment.name
+    metrics = folder / "metrics.json"
+    if metrics.is_file() and (folder / "done").is_file():
+        return json.loads(metrics.read_text())
+    folder.mkdir(parents=True, exist_ok=True)
+    if experiment.base_from and not (folder / "step0.pt").exists():
+        source = out / "runs" / experiment.base_from / "step0.pt"
+        if source.is_file():
+            shutil.copy(source, folder / "step0.pt")
+    cmd = [str(Path(sys.executable).parent / "topics-train"), "--data", str(data), "--out", str(folder), "--protocol", experiment.protocol,
+           "--method", experiment.method, "--seed", str(experiment.seed), "--epochs-base", str(mode.epochs_base),
+           "--epochs-incremental", str(mode.epochs_incremental), *experiment.options]
+    if experiment.method in EUCLIDEAN and "--head" not in experiment.options:
+        cmd += ["--head", "euclidean"]
+    if experiment.preset:
+        write_preset(folder / "preset.toml", experiment.preset)
+        cmd += ["--config", str(folder / "preset.toml")]
+    start = time.perf_counter()
+    log(f"running {experiment.name}")
+    result = subprocess.run(cmd, capture_output=True, text=True)
+    if result.returncode != 0:
+        if (folder / "step0.pt").exists() and experiment.base_from and "another configuration" in result.stderr:
+            (folder / "step0.pt").unlink()  # a copied base that does not fit: train it instead
+            return run(Experiment(experiment.name, experiment.protocol, experiment.method, experiment.seed, experiment.options,
+                                  experiment.preset, None), data, out, mode, log)
+        raise SystemExit(f"{experiment.name} failed: {result.stderr.strip().splitlines()[-1] if result.stderr else result.returncode}")
+    (folder / "done").write_text(f"{time.perf_counter() - start:.0f} s\n")
+    return json.loads(metrics.read_text())
+
+
+def final(metrics: dict) -> dict:
+    return metrics["steps"][max(metrics["steps"], key=int)]["val"]
+
+
+def first(metrics: dict) -> dict:
+    return metrics["steps"][min(metrics["steps"], key=int)]["val"]
+
+
+def fmt(values: list[float | None]) -> str:
+    values = [v for v in values if v is not None]
+    if not values:
+        return "-"
+    if len(values) == 1:
+        return f"{values[0]:.2f}"
+    return f"{statistics.mean(values):.2f} ± {statistics.stdev(values):.2f}"
+
+
+def main_table(results: dict, mode: Mode) -> str:
+    head = "| method | " + " | ".join(f"{p}: {GROUP_NAMES[p][0]} | {GROUP_NAMES[p][1]} | all" for p in mode.protocols) + " |"
+    rows = [head, "|" + "---|" * (1 + 3 * len(mode.protocols))]
+    for method in (*mode.methods, "joint"):
+        cells = []
+        for protocol in mode.protocols:
+            runs = [results[f"{method}_{protocol}_s{s}"] for s in mode.seeds]
+            for key in ("miou_base", "miou_novel", "miou_all"):
+                cells.append(fmt([final(r)[key] for r in runs]))
+        rows.append(f"| {method} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+def degradation_table(results: dict, mode: Mode) -> str:
+    rows = ["| method | " + " | ".join(f"{p}: base after step 0 | after last step | rel. degradation (%)" for p in mode.protocols) + " |",
+            "|" + "---|" * (1 + 3 * len(mode.protocols))]
+    for method in mode.methods:
+        cells = []
+        for protocol in mode.protocols:
+            runs = [results[f"{method}_{protocol}_s{s}"] for s in mode.seeds]
+            degr = [final(r).get("relative_degradation") for r in runs]
+            cells += [fmt([first(r)["miou_base"] for r in runs]), fmt([final(r)["miou_base"] for r in runs]),
+                      fmt([None if d is None else 100 * d for d in degr])]
+        rows.append(f"| {method} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+def ablation_table(rows: list[tuple[str, Experiment]], results: dict) -> str:
+    lines = ["| variant | 1-14 after step 0 | 1-14 | 15-19 | all |", "|---|---|---|---|---|"]
+    for label, experiment in rows:
+        m = results[experiment.name]
+        lines.append(f"| {label} | {fmt([first(m)['miou_base']])} | {fmt([final(m)['miou_base']])} | "
+                     f"{fmt([final(m)['miou_novel']])} | {fmt([final(m)['miou_all']])} |")
+    return "\n".join(lines)
+
+
+def plot_steps(results: dict, mode: Mode, out: Path) -> list[str]:
+    """mIoU (all, novel) after every step of the longest protocol run, one line per method."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    protocol = "10-1" if "10-1" in mode.protocols else mode.protocols[0]
+    written = []
+    for key, title, name in (("miou_all", "all classes", "steps_all.png"), ("miou_novel", "novel classes (Fig. 3 analog)", "steps_novel.png")):
+        fig, ax = plt.subplots(figsize=(6.4, 4.0))
+        for method in mode.methods:
+            curves = []
+            for seed in mode.seeds:
+                steps = results[f"{method}_{protocol}_s{seed}"]["steps"]
+                curves.append([steps[k]["val"][key] for k in sorted(steps, key=int)])
+            mean = [statistics.mean([c[i] for c in curves if c[i] is not None] or [math.nan]) for i in range(len(curves[0]))]
+            ax.plot(range(len(mean)), mean, marker="o", label=method)
+        ax.set_xlabel("step")
+        ax.set_ylabel(f"mIoU {title} (%)")
+        ax.set_title(f"synthetic Cityscapes {protocol}: mIoU after every step")
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(out / name, dpi=110)
+        plt.close(fig)
+        written.append(name)
+    return written
+
+
+def mean_of(results: dict, name: str, mode: Mode, key: str = "miou_all") -> float | None:
+    values = [final(results[f"{name}_s{s}"])[key] for s in mode.seeds]
+    values = [v for v in values if v is not None]
+    return statistics.mean(values) if values else None
+
+
+def claims(results: dict, mode: Mode, tables: dict) -> list[dict]:
+    """Each qualitative claim of the paper: held or not, with the numbers it rests on."""
+    out = []
+    for protocol in mode.protocols:
+        scores = {m: mean_of(results, f"{m}_{protocol}", mode) for m in mode.methods}
+        best = max(scores, key=lambda m: -1 if scores[m] is None else scores[m])
+        out.append({"claim": f"TOPICS has the best all-class mIoU on {protocol}", "held": best == "topics",
+                    "numbers": {m: round(v, 2) for m, v in scores.items() if v is not None}})
+    ft = [results[f"finetune_{p}_s{s}"] for p in mode.protocols for s in mode.seeds]
+    degr = [final(r).get("relative_degradation") for r in ft if final(r).get("relative_degradation") is not None]
+    out.append({"claim": "Euclidean fine-tuning without pseudo-labels collapses the base classes (relative degradation > 50 %)",
+                "held": bool(degr) and statistics.mean(degr) > 0.5, "numbers": {"mean relative degradation (%)": round(100 * statistics.mean(degr), 1) if degr else None}})
+    if mode.ablations:
+        value = lambda name: final(results[name])["miou_all"]  # noqa: E731
+        out.append({"claim": "hyperbolic beats Euclidean (PL, flat BCE)", "held": value("abl_hy_pl") > value("abl_eu_pl"),
+                    "numbers": {"hyperbolic": round(value("abl_hy_pl"), 2), "Euclidean": round(value("abl_eu_pl"), 2)}})
+        tm = value("topics_14-1_s0")
+        out.append({"claim": "tree-min beats hierarchical BCE and CE", "held": tm > value("abl_loss_hbce") and tm > value("abl_loss_hce"),
+                    "numbers": {"tree-min": round(tm, 2), "hierarchical BCE": round(value("abl_loss_hbce"), 2), "hierarchical CE": round(value("abl_loss_hce"), 2)}})
+        deeper = {name: value(f"abl_tax_{name}") for name in ("h3a", "h4", "h4a", "h5a")} | {"h6": tm}
+        out.append({"claim": "deeper taxonomies beat H2", "held": all(v > value("abl_tax_h2") for v in deeper.values()),
+                    "numbers": {"h2": round(value("abl_tax_h2"), 2), **{k: round(v, 2) for k, v in deeper.items()}}})
+        out.append({"claim": "L_dist helps (PL + L_hier, then + L_dist)", "held": value("abl_hy_dist") > value("abl_hy_pl_hier"),
+                    "numbers": {"without": round(value("abl_hy_pl_hier"), 2), "with L_dist": round(value("abl_hy_dist"), 2)}})
+        out.append({"claim": "L_rel helps (TOPICS without L_rel, then with)", "held": tm > value("abl_hy_dist"),
+                    "numbers": {"without L_rel": round(value("abl_hy_dist"), 2), "TOPICS": round(tm, 2)}})
+        curv = {c: value(f"abl_c{c}") if c != 2.0 else tm for c in (0.1, 1.0, 2.0, 5.0, 10.0)}
+        best_c = max(curv, key=curv.get)
+        out.append({"claim": "c = 2 is near the best curvature (within 1 pp of the best)", "held": curv[2.0] >= curv[best_c] - 1.0,
+                    "numbers": {f"c={c}": round(v, 2) for c, v in curv.items()}})
+    return out
+
+
+def write_report(out: Path, mode: Mode, results: dict, args, plots: list[str], claim_rows: list[dict], notes: str) -> None:
+    lines = [
+        "# TOPICS paper tables on the synthetic benchmark",
+        "",
+        f"Command: `{' '.join(sys.argv)}`  ",
+        f"Mode: {'quick' if args.quick else 'full'}; data: {mode.train} train + {mode.val} val synthetic images at 256x512 (seed 0); "
+        f"epochs: base {mode.epochs_base}, incremental {mode.epochs_incremental}; seeds: {', '.join(map(str, mode.seeds))}.  ",
+        f"Machine: {os.cpu_count()} CPUs, {platform_line()}; mIoU (%) on the val split after the last step (mean ± std over seeds).",
+        "",
+        "## Main table",
+        "",
+        main_table(results, mode),
+        "",
+        "## Base-class degradation",
+        "",
+        degradation_table(results, mode),
+        "",
+    ]
+    if mode.ablations:
+        for title, rows in ablations(mode).items():
+            lines += [f"## Ablation: {title} (14-1, seed 0)", "", ablation_table(rows, results), ""]
+    lines += ["## Plots", ""] + [f"![{p}]({p})" for p in plots] + ["", "## Claims", "", "| claim | held | numbers |", "|---|---|---|"]
+    lines += [f"| {c['claim']} | {'yes' if c['held'] else 'no'} | {json.dumps(c['numbers'])} |" for c in claim_rows]
+    if notes:
+        lines += ["", "## Notes on the claims", "", notes]
+    (out / "report.md").write_text("\n".join(lines) + "\n")
+
+
+def platform_line() -> str:
+    import platform
+
+    try:
+        model = next(line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("model name"))
+    except (OSError, StopIteration):
+        model = platform.processor() or "unknown CPU"
+    return f"{model}, Python {platform.python_version()}"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--quick", action="store_true", help="a small version (about 20 minutes)")
+    parser.add_argument("--data", type=Path, help="an existing synthetic dataset (default: generated under OUT)")
+    parser.add_argument("--notes", type=Path, help="Markdown notes on the claims to include in the report")
+    args = parser.parse_args()
+    mode = QUICK if args.quick else FULL
+    args.out.mkdir(parents=True, exist_ok=True)
+    log = lambda text: print(f"[{time.strftime('%H:%M:%S')}] {text}", flush=True)  # noqa: E731
+    data = args.data or args.out / "data"
+    if not args.data and not (data / "synthetic.json").is_file():
+        from topics.data.synthetic import SyntheticConfig, generate_synthetic
+
+        generate_synthetic(data, SyntheticConfig(train=mode.train, val=mode.val, seed=0), overwrite=True)
+    experiments = main_experiments(mode)
+    if mode.ablations:
+        experiments += [e for rows in ablations(mode).values() for _, e in rows]
+    results: dict = {}
+    for experiment in experiments:
+        if experiment.name not in results:
+            results[experiment.name] = run(experiment, data, args.out, mode, log)
+    plots = plot_steps(results, mode, args.out)
+    claim_rows = claims(results, mode, {})
+    notes = args.notes.read_text() if args.notes else ""
+    write_report(args.out, mode, results, args, plots, claim_rows, notes)
+    (args.out / "results.json").write_text(json.dumps({"mode": vars(mode), "claims": claim_rows,
+                                                       "final": {k: final(v) for k, v in results.items()}}, indent=1, default=list))
+    log(f"wrote {args.out / 'report.md'}")
+
+
+if __name__ == "__main__":
+    main()
