@@ -56,6 +56,17 @@ def _is_usage_error(exc: Exception) -> bool:
     return callable(getattr(exc, "format_message", None)) and isinstance(getattr(exc, "exit_code", None), int)
 
 
+def parse_size(text: str, option: str) -> tuple[int, int]:
+    """'HxW' -> (height, width); ``ConfigError`` naming ``option`` otherwise."""
+    from topics.errors import ConfigError
+
+    try:
+        height, width = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise ConfigError(f"{option} must look like HxW (e.g. 256x512), got {text!r}") from None
+    return height, width
+
+
 def _fail(message: str, code: int) -> int:
     first_line = " ".join(message.split())
     print(f"error: {first_line}", file=sys.stderr)

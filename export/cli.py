@@ -8,21 +8,9 @@ from typing import Optional
 
 import typer
 
-from topics.cli import make_app, run_app
+from topics.cli import make_app, parse_size, run_app
 
 app = make_app("Export a checkpoint to ONNX (standard ops only), gated on parity with PyTorch.")
-
-
-def _size(text: str | None) -> tuple[int, int] | None:
-    from topics.errors import ConfigError
-
-    if text is None:
-        return None
-    try:
-        height, width = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise ConfigError(f"--static must look like HxW (e.g. 256x512), got {text!r}") from None
-    return height, width
 
 
 @app.command()
@@ -46,7 +34,7 @@ def export(
     if int8 and calib is None:
         raise ConfigError("--int8 needs calibration images: pass --calib DIR")
     check_output_path(output)
-    config = ExportConfig(static_size=_size(static), hierarchy_threshold=threshold, parity_images=parity_images)
+    config = ExportConfig(static_size=parse_size(static, "--static") if static else None, hierarchy_threshold=threshold, parity_images=parity_images)
     _, parity = export_checkpoint(checkpoint, output, config, data)
     report = {"output": str(output), "parity": parity.to_dict()}
     typer.echo(f"wrote {output}: {parity.summary()}")

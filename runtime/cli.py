@@ -8,7 +8,7 @@ from typing import Optional
 
 import typer
 
-from topics.cli import make_app, run_app
+from topics.cli import make_app, parse_size, run_app
 
 infer_app = make_app("Segment images with an exported model (onnxruntime, CPU).")
 bench_app = make_app("Measure the latency of an exported model (onnxruntime, CPU).")
@@ -47,18 +47,6 @@ def infer(
         raise typer.Exit(int(ExitCode.USAGE))
 
 
-def _size(text: str | None) -> tuple[int, int] | None:
-    from topics.errors import ConfigError
-
-    if text is None:
-        return None
-    try:
-        height, width = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise ConfigError(f"--size must look like HxW (e.g. 256x512), got {text!r}") from None
-    return height, width
-
-
 @bench_app.command()
 def bench(
     model: Path = typer.Argument(..., help="An ONNX model written by topics-export."),
@@ -78,7 +66,7 @@ def bench(
 
     if runs < 1 or warmup < 0 or batch < 1 or threads < 1 or profile_runs < 0:
         raise ConfigError("--runs, --batch and --threads must be >= 1; --warmup and --profile-runs >= 0")
-    report = benchmark_model(model, threads, runs, warmup, _size(size), batch, profile_runs)
+    report = benchmark_model(model, threads, runs, warmup, parse_size(size, "--size") if size else None, batch, profile_runs)
     typer.echo(format_bench(report))
     if json_path:
         atomic_write_text(json_path, json.dumps(report, indent=1))

@@ -141,3 +141,41 @@ def tiny_onnx(tiny_run, tiny_synthetic, tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("onnx") / "tiny.onnx"
     export_checkpoint(tiny_run / "step1.pt", out, ExportConfig(parity_images=2), tiny_synthetic)
     return out
+
+
+def _toml(value) -> str:
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    return json.dumps(value) if isinstance(value, str) else repr(value)
+
+
+@pytest.fixture
+def tiny_preset(tmp_path):
+    """make(**sections) -> a preset TOML file: TINY_TRAINING with the given sections merged in."""
+
+    def make(name: str = "tiny.toml", **sections) -> Path:
+        merged = {key: dict(value) for key, value in TINY_TRAINING.items()}
+        for section, values in sections.items():
+            merged.setdefault(section, {}).update(values)
+        lines = []
+        for section, values in merged.items():
+            lines.append(f"[{section}]")
+            lines += [f"{key} = {_toml(value)}" for key, value in values.items()]
+        path = tmp_path / name
+        path.write_text("\n".join(lines) + "\n")
+        return path
+
+    return make
+
+
+@pytest.fixture
+def run_cli(capsys):
+    """run_cli(app, argv) -> (exit code, stdout, stderr) of an in-process command."""
+    from topics.cli import run_app
+
+    def run(app, argv):
+        code = run_app(app, [str(a) for a in argv])
+        captured = capsys.readouterr()
+        return code, captured.out, captured.err
+
+    return run

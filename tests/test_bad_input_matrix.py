@@ -24,21 +24,6 @@ from topics.export.cli import app as export_app
 from topics.runtime.cli import bench_app, infer_app
 from topics.trainer.cli import eval_app, train_app
 
-TINY_PRESET = """
-[model]
-width = 8
-aspp_channels = 16
-embed_dim = 8
-aspp_rates = [1, 2, 3]
-[schedule]
-epochs_base = 1
-epochs_incremental = 1
-batch_size = 4
-crop = [32, 64]
-threads = 1
-"""
-
-
 def png_header_only(width: int, height: int) -> bytes:
     def chunk(kind: bytes, data: bytes) -> bytes:
         return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
@@ -60,6 +45,7 @@ class Env:
     data: Path
     run: Path
     onnx: Path
+    make_preset: Callable[[], Path]
 
     def copy_data(self) -> Path:
         target = self.tmp / "data"
@@ -74,9 +60,7 @@ class Env:
         return sorted((data / "leftImg8bit" / split).glob("*/*_leftImg8bit.png"))[0]
 
     def preset(self) -> Path:
-        path = self.tmp / "tiny.toml"
-        path.write_text(TINY_PRESET)
-        return path
+        return self.make_preset()
 
     def train(self, data: Path, *extra: str) -> list[str]:
         return ["--data", str(data), "--out", str(self.tmp / "run"), "--config", str(self.preset()), *extra]
@@ -351,9 +335,9 @@ CASES: dict[str, tuple[object, Callable, str]] = {
 
 
 @pytest.mark.parametrize("case", list(CASES))
-def test_bad_input_exits_non_zero_with_one_line_naming_the_culprit(case, tiny_synthetic, tiny_run, tiny_onnx, tmp_path, capsys):
+def test_bad_input_exits_non_zero_with_one_line_naming_the_culprit(case, tiny_synthetic, tiny_run, tiny_onnx, tiny_preset, tmp_path, capsys):
     app, build, message = CASES[case]
-    argv, must_not_exist = build(Env(tmp_path, tiny_synthetic, tiny_run, tiny_onnx))
+    argv, must_not_exist = build(Env(tmp_path, tiny_synthetic, tiny_run, tiny_onnx, tiny_preset))
     code = run_app(app, argv)
     captured = capsys.readouterr()
     error_lines = [line for line in captured.err.splitlines() if line.startswith("error: ")]

@@ -15,21 +15,6 @@ import onnx
 
 from topics.trainer.checkpoint import load_checkpoint
 
-PRESET = """
-[model]
-width = 8
-aspp_channels = 16
-embed_dim = 8
-aspp_rates = [1, 2, 3]
-[schedule]
-epochs_base = 3
-epochs_incremental = 1
-batch_size = 4
-crop = [32, 64]
-threads = 1
-"""
-
-
 def python(script: str, *args: str, timeout: int = 300) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-c", textwrap.dedent(script), *args], capture_output=True, text=True, timeout=timeout)
 
@@ -67,9 +52,8 @@ def no_temporaries(folder: Path) -> bool:
     return not [p for p in folder.rglob(".*") if ".tmp" in p.name]
 
 
-def test_kill_mid_epoch_then_rerun_resumes_from_the_epoch_checkpoint(tiny_synthetic, tmp_path):
-    preset = tmp_path / "p.toml"
-    preset.write_text(PRESET)
+def test_kill_mid_epoch_then_rerun_resumes_from_the_epoch_checkpoint(tiny_synthetic, tiny_preset, tmp_path):
+    preset = tiny_preset(schedule={"epochs_base": 3})
     run = tmp_path / "run"
     process = subprocess.Popen([sys.executable, "-c", TRAIN, *train_args(tiny_synthetic, run, preset)],
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -88,9 +72,8 @@ def test_kill_mid_epoch_then_rerun_resumes_from_the_epoch_checkpoint(tiny_synthe
     assert not (run / "step0.partial.pt").exists() and no_temporaries(run)
 
 
-def test_kill_during_a_checkpoint_write_leaves_no_half_file(tiny_synthetic, tmp_path):
-    preset = tmp_path / "p.toml"
-    preset.write_text(PRESET)
+def test_kill_during_a_checkpoint_write_leaves_no_half_file(tiny_synthetic, tiny_preset, tmp_path):
+    preset = tiny_preset()
     run = tmp_path / "run"
     result = python(killed_while_writing("torch", "save") + TRAIN, *train_args(tiny_synthetic, run, preset))
     assert result.returncode == -signal.SIGKILL

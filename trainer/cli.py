@@ -14,7 +14,7 @@ from typing import Optional
 
 import typer
 
-from topics.cli import make_app, run_app
+from topics.cli import make_app, parse_size, run_app
 
 train_app = make_app("Train the steps of a class-incremental protocol; one checkpoint per step.")
 eval_app = make_app("Evaluate a checkpoint on a split of a dataset.")
@@ -30,16 +30,6 @@ def _parse_steps(text: str | None) -> tuple[int, int | None]:
         return int(first), (int(last) if last else int(first))
     except ValueError:
         raise ConfigError(f"--steps must look like A:B (e.g. 0:1), got {text!r}") from None
-
-
-def _parse_size(text: str, option: str) -> list[int]:
-    from topics.errors import ConfigError
-
-    try:
-        height, width = (int(v) for v in text.lower().split("x"))
-        return [height, width]
-    except ValueError:
-        raise ConfigError(f"{option} must look like HxW (e.g. 128x256), got {text!r}") from None
 
 
 def _preset(path: Path | None) -> dict:
@@ -126,7 +116,7 @@ def train(
         dataset=dataset, protocol=protocol, taxonomy=taxonomy, method=method, seed=seed,
         schedule__epochs_base=epochs_base if epochs_base is not None else epochs,
         schedule__epochs_incremental=epochs_incremental if epochs_incremental is not None else epochs,
-        schedule__batch_size=batch_size, schedule__crop=_parse_size(crop, "--crop") if crop else None,
+        schedule__batch_size=batch_size, schedule__crop=list(parse_size(crop, "--crop")) if crop else None,
         schedule__threads=threads, optim__lr_base=lr_base, optim__lr_incremental=lr_incremental,
         model__head=head, model__curvature=curvature,
     )

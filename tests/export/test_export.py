@@ -8,7 +8,6 @@ import onnx
 import onnxruntime as ort
 import pytest
 
-from topics.cli import run_app
 from topics.errors import CheckFailedError
 from topics.export.cli import app
 from topics.export.exporter import ExportConfig, export_checkpoint
@@ -19,12 +18,6 @@ ALLOWED_OPS = {
     "GreaterOrEqual", "Max", "Min", "Mul", "Neg", "Range", "ReduceL2", "ReduceMax", "ReduceMean", "ReduceSum", "Relu",
     "Reshape", "Resize", "Shape", "Slice", "Softplus", "Sqrt", "Squeeze", "Sub", "Tanh", "Transpose", "Unsqueeze",
 }
-
-
-def cli(argv, capsys):
-    code = run_app(app, argv)
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
 
 def session(path):
@@ -100,10 +93,10 @@ def test_opencv_dnn_agrees_with_onnxruntime_on_the_static_export(tiny_run, tiny_
     assert agree / total >= 0.999
 
 
-def test_int8_copy_keeps_the_head_in_fp32_and_reports_against_fp32(tiny_run, tiny_synthetic, tmp_path, capsys):
+def test_int8_copy_keeps_the_head_in_fp32_and_reports_against_fp32(tiny_run, tiny_synthetic, tmp_path, run_cli):
     out = tmp_path / "m.onnx"
-    code, stdout, err = cli([str(tiny_run / "step1.pt"), "-o", str(out), "--int8", "--calib", str(tiny_synthetic),
-                             "--calib-images", "4", "--parity-images", "1", "--data", str(tiny_synthetic)], capsys)
+    code, stdout, err = run_cli(app, [str(tiny_run / "step1.pt"), "-o", str(out), "--int8", "--calib", str(tiny_synthetic),
+                             "--calib-images", "4", "--parity-images", "1", "--data", str(tiny_synthetic)])
     assert code == 0, err
     int8 = onnx.load(str(out.with_suffix(".int8.onnx")))
     ops = [n.op_type for n in int8.graph.node]
@@ -128,7 +121,7 @@ class Payload:
         return (open, (self.marker, "w"))
 
 
-def test_bad_inputs_are_one_line_errors_without_partial_files(tiny_run, tmp_path, capsys):
+def test_bad_inputs_are_one_line_errors_without_partial_files(tiny_run, tmp_path, run_cli):
     (tmp_path / "notes.txt").write_text("not a checkpoint")
     import torch
 
@@ -142,13 +135,13 @@ def test_bad_inputs_are_one_line_errors_without_partial_files(tiny_run, tmp_path
         ([str(tiny_run / "step0.pt"), "-o", str(tmp_path / "a.onnx"), "--static", "big"], "--static must look like HxW"),
     ]
     for argv, message in cases:
-        code, _, err = cli(argv, capsys)
+        code, _, err = run_cli(app, argv)
         assert code == 2 and message in err and err.count("\n") == 1, (argv, err)
     assert not (tmp_path / "pwned").exists()
     assert not list(tmp_path.glob("*.onnx"))
 
 
-def test_unwritable_output_directory_is_refused(tiny_run, capsys):
+def test_unwritable_output_directory_is_refused(tiny_run, run_cli):
     # /proc refuses new files even to root, unlike a chmod-ed folder
-    code, _, err = cli([str(tiny_run / "step0.pt"), "-o", "/proc/topics-model.onnx"], capsys)
+    code, _, err = run_cli(app, [str(tiny_run / "step0.pt"), "-o", "/proc/topics-model.onnx"])
     assert code == 2 and "not writable" in err

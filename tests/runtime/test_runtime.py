@@ -12,14 +12,7 @@ import onnx
 import pytest
 from onnx import TensorProto, helper
 
-from topics.cli import run_app
 from topics.runtime.cli import bench_app, infer_app
-
-
-def cli(app, argv, capsys):
-    code = run_app(app, argv)
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
 
 @pytest.fixture
@@ -36,9 +29,9 @@ def mixed_folder(tmp_path):
     return folder
 
 
-def test_mixed_folder_segments_the_images_and_lists_what_it_skipped(tiny_onnx, mixed_folder, tmp_path, capsys):
+def test_mixed_folder_segments_the_images_and_lists_what_it_skipped(tiny_onnx, mixed_folder, tmp_path, run_cli):
     out = tmp_path / "out"
-    code, stdout, err = cli(infer_app, [str(mixed_folder), "--model", str(tiny_onnx), "--out", str(out)], capsys)
+    code, stdout, err = run_cli(infer_app, [str(mixed_folder), "--model", str(tiny_onnx), "--out", str(out)])
     assert code == 2, "skipped files make the exit code say so"
     assert "2 of 6 files could not be read" in err
     summary = json.loads((out / "summary.json").read_text())
@@ -57,7 +50,7 @@ def test_mixed_folder_segments_the_images_and_lists_what_it_skipped(tiny_onnx, m
     assert set(summary["latency_ms"]) >= {"p50", "p90", "p99", "count"} and summary["latency_ms"]["count"] == 4
 
 
-def test_output_names_cannot_escape_the_output_folder(tiny_onnx, tmp_path, capsys):
+def test_output_names_cannot_escape_the_output_folder(tiny_onnx, tmp_path, run_cli):
     folder = tmp_path / "in"
     folder.mkdir()
     image = np.zeros((32, 64, 3), np.uint8)
@@ -67,7 +60,7 @@ def test_output_names_cannot_escape_the_output_folder(tiny_onnx, tmp_path, capsy
         with open(os.path.join(os.fsencode(folder), name), "wb") as handle:
             handle.write(data.tobytes())
     out = tmp_path / "out"
-    code, _, err = cli(infer_app, [str(folder), "--model", str(tiny_onnx), "--out", str(out)], capsys)
+    code, _, err = run_cli(infer_app, [str(folder), "--model", str(tiny_onnx), "--out", str(out)])
     assert code == 0, err
     written = sorted(p.name for p in out.iterdir())
     assert all(p.resolve().parent == out.resolve() for p in out.iterdir())
@@ -95,9 +88,9 @@ print("code", code, "loaded", [m for m in loaded if sys.modules[m] is not None])
     assert (tmp_path / "out" / "a_labels.png").is_file()
 
 
-def test_bench_reports_phases_percentiles_and_a_stage_breakdown(tiny_onnx, tmp_path, capsys):
-    code, stdout, err = cli(bench_app, [str(tiny_onnx), "--runs", "3", "--warmup", "1", "--size", "64x128", "--profile-runs", "2",
-                                        "--json", str(tmp_path / "b.json")], capsys)
+def test_bench_reports_phases_percentiles_and_a_stage_breakdown(tiny_onnx, tmp_path, run_cli):
+    code, stdout, err = run_cli(bench_app, [str(tiny_onnx), "--runs", "3", "--warmup", "1", "--size", "64x128", "--profile-runs", "2",
+                                            "--json", str(tmp_path / "b.json")])
     assert code == 0, err
     report = json.loads((tmp_path / "b.json").read_text())
     assert set(report) >= {"session_ms", "first_run_ms", "steady_ms", "throughput_images_per_s", "profile"}
@@ -117,7 +110,7 @@ def foreign_model(path: Path) -> None:
     onnx.save(model, str(path))
 
 
-def test_models_that_are_not_ours_or_broken_are_refused(tiny_onnx, tmp_path, capsys):
+def test_models_that_are_not_ours_or_broken_are_refused(tiny_onnx, tmp_path, run_cli):
     (tmp_path / "img.png").write_bytes(cv2.imencode(".png", np.zeros((8, 8, 3), np.uint8))[1].tobytes())
     (tmp_path / "text.onnx").write_text("hello")
     foreign_model(tmp_path / "foreign.onnx")
@@ -127,7 +120,7 @@ def test_models_that_are_not_ours_or_broken_are_refused(tiny_onnx, tmp_path, cap
     cases = [("text.onnx", "not a readable ONNX model"), ("foreign.onnx", "not a topics model"),
              ("broken.onnx", "'topics.classes' is not valid JSON"), ("missing.onnx", "no such model file")]
     for name, message in cases:
-        code, _, err = cli(infer_app, [str(tmp_path / "img.png"), "--model", str(tmp_path / name), "--out", str(tmp_path / "o")], capsys)
+        code, _, err = run_cli(infer_app, [str(tmp_path / "img.png"), "--model", str(tmp_path / name), "--out", str(tmp_path / "o")])
         assert code == 2 and message in err and err.count("\n") == 1, (name, err)
-        code, _, err = cli(bench_app, [str(tmp_path / name)], capsys)
+        code, _, err = run_cli(bench_app, [str(tmp_path / name)])
         assert code == 2 and message in err, (name, err)

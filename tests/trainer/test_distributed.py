@@ -11,28 +11,11 @@ import torch
 
 from topics.trainer.checkpoint import load_checkpoint
 
-PRESET = """
-[model]
-width = 8
-aspp_channels = 16
-embed_dim = 8
-aspp_rates = [1, 2, 3]
-[schedule]
-epochs_base = 1
-epochs_incremental = 1
-batch_size = 4
-crop = [32, 64]
-eval_batch_size = 6
-threads = 2
-[optim]
 # At the default rates this tiny model is chaotic: even 1 versus 2 threads in one process drift
 # apart within a few iterations. A small rate keeps rounding differences at rounding size
 # (measured: 5e-5 between thread counts, and between 1 and 2 processes), while a wrongly scaled
 # gradient would move weights by about 1e-2. No clipping: clipping would hide a scale error.
-lr_base = 0.00001
-lr_incremental = 0.00001
-grad_clip = 1e6
-"""
+SMOOTH = {"optim": {"lr_base": 0.00001, "lr_incremental": 0.00001, "grad_clip": 1e6}, "schedule": {"threads": 2}}
 
 
 def free_port() -> int:
@@ -54,9 +37,8 @@ def close(a_path, b_path, atol):
         torch.testing.assert_close(b[name].float(), a[name].float(), rtol=1e-3, atol=atol, msg=f"{b_path.name} {name}")
 
 
-def test_two_processes_match_one_process_with_the_same_global_batch(tiny_synthetic, tmp_path):
-    preset = tmp_path / "p.toml"
-    preset.write_text(PRESET)
+def test_two_processes_match_one_process_with_the_same_global_batch(tiny_synthetic, tiny_preset, tmp_path):
+    preset = tiny_preset(**SMOOTH)
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     common = ["--data", str(tiny_synthetic), "--config", str(preset)]
     single, ddp = tmp_path / "single", tmp_path / "ddp"

@@ -5,7 +5,6 @@ import json
 import pytest
 import torch
 
-from topics.cli import run_app
 from topics.errors import CheckFailedError, CheckpointError
 from topics.trainer import engine
 from topics.trainer.checkpoint import load_checkpoint, save_checkpoint
@@ -13,38 +12,14 @@ from topics.trainer.cli import eval_app, train_app
 from topics.trainer.methods.topics import Topics
 from topics.trainer.run import train_run
 
-PRESET = """
-[model]
-width = 8
-aspp_channels = 16
-embed_dim = 8
-aspp_rates = [1, 2, 3]
-[schedule]
-epochs_base = 1
-epochs_incremental = 1
-batch_size = 4
-crop = [32, 64]
-eval_batch_size = 6
-threads = 1
-"""
-
-
-def cli(app, argv, capsys):
-    code = run_app(app, argv)
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
-
-
 @pytest.fixture
-def preset(tmp_path):
-    path = tmp_path / "tiny.toml"
-    path.write_text(PRESET)
-    return path
+def preset(tiny_preset):
+    return tiny_preset()
 
 
-def test_two_steps_write_checkpoints_metrics_and_a_table(tiny_synthetic, preset, tmp_path, capsys):
+def test_two_steps_write_checkpoints_metrics_and_a_table(tiny_synthetic, preset, tmp_path, run_cli):
     run = tmp_path / "run"
-    code, out, err = cli(train_app, ["--data", str(tiny_synthetic), "--out", str(run), "--steps", "0:1", "--config", str(preset)], capsys)
+    code, out, err = run_cli(train_app, ["--data", str(tiny_synthetic), "--out", str(run), "--steps", "0:1", "--config", str(preset)])
     assert code == 0, err
     assert {p.name for p in run.iterdir()} >= {"run.json", "metrics.json", "step0.pt", "step1.pt"}
     assert not list(run.glob("*.partial.pt"))
@@ -56,7 +31,7 @@ def test_two_steps_write_checkpoints_metrics_and_a_table(tiny_synthetic, preset,
     step1 = metrics["steps"]["1"]["val"]
     assert set(step1) >= {"iou", "miou_base", "miou_novel", "miou_all", "miou_all_bg", "relative_degradation"}
     assert "truck" in step1["iou"]
-    code, out, _ = cli(eval_app, [str(run / "step1.pt"), "--data", str(tiny_synthetic)], capsys)
+    code, out, _ = run_cli(eval_app, [str(run / "step1.pt"), "--data", str(tiny_synthetic)])
     assert code == 0 and "mIoU novel" in out and "truck" in out
 
 
@@ -129,10 +104,10 @@ def test_a_nan_loss_stops_with_a_clear_error_and_keeps_the_last_good_checkpoint(
     assert not (tmp_path / "run" / "step0.pt").exists()
 
 
-def test_resuming_with_another_configuration_is_refused(tiny_synthetic, preset, tmp_path, capsys):
+def test_resuming_with_another_configuration_is_refused(tiny_synthetic, preset, tmp_path, run_cli):
     run = tmp_path / "run"
-    assert cli(train_app, ["--data", str(tiny_synthetic), "--out", str(run), "--steps", "0:0", "--config", str(preset)], capsys)[0] == 0
-    code, _, err = cli(train_app, ["--data", str(tiny_synthetic), "--out", str(run), "--config", str(preset), "--taxonomy", "h2"], capsys)
+    assert run_cli(train_app, ["--data", str(tiny_synthetic), "--out", str(run), "--steps", "0:0", "--config", str(preset)])[0] == 0
+    code, _, err = run_cli(train_app, ["--data", str(tiny_synthetic), "--out", str(run), "--config", str(preset), "--taxonomy", "h2"])
     assert code == 2 and "taxonomy: 'h6' there, 'h2' here" in err
 
 
@@ -144,7 +119,7 @@ def test_checkpoint_of_another_taxonomy_cannot_continue_a_run(tiny_synthetic, ti
         train_run(tiny_config(), tiny_synthetic, tmp_path / "h6", 1, 1)
 
 
-def test_data_without_a_step_class_is_refused(tiny_synthetic, preset, tmp_path, capsys):
+def test_data_without_a_step_class_is_refused(tiny_synthetic, preset, tmp_path, run_cli):
     protocol = tmp_path / "p.protocol"
     protocol.write_text("name: x\ndataset: cityscapes\nsetting: background\ntask: void road sky\ntask: fence\n")
     data = tmp_path / "data"
@@ -158,12 +133,12 @@ def test_data_without_a_step_class_is_refused(tiny_synthetic, preset, tmp_path, 
         ids = np.array(Image.open(label))
         ids[ids == 13] = 7
         Image.fromarray(ids).save(label)
-    code, _, err = cli(train_app, ["--data", str(data), "--out", str(tmp_path / "run"), "--protocol", str(protocol), "--config", str(preset)], capsys)
+    code, _, err = run_cli(train_app, ["--data", str(data), "--out", str(tmp_path / "run"), "--protocol", str(protocol), "--config", str(preset)])
     assert code == 2 and "contains class 'fence'" in err
 
 
-def test_truncated_checkpoint_and_code_pickle_are_refused_by_topics_eval(tiny_synthetic, tmp_path, capsys):
+def test_truncated_checkpoint_and_code_pickle_are_refused_by_topics_eval(tiny_synthetic, tmp_path, run_cli):
     save_checkpoint(tmp_path / "c.pt", {"step": 0})
     (tmp_path / "cut.pt").write_bytes((tmp_path / "c.pt").read_bytes()[:100])
-    code, _, err = cli(eval_app, [str(tmp_path / "cut.pt"), "--data", str(tiny_synthetic)], capsys)
+    code, _, err = run_cli(eval_app, [str(tmp_path / "cut.pt"), "--data", str(tiny_synthetic)])
     assert code == 2 and "not a readable checkpoint" in err and err.count("\n") == 1

@@ -74,9 +74,7 @@ class MiBAWT(Method):
     Options = AWTOptions
     default_head = HeadKind.EUCLIDEAN
 
-    @property
-    def flat(self) -> bool:
-        return True
+    flat_classes = True
 
     def init_new_classes(self, model: SegmentationNet, ctx: StepContext) -> None:
         model.grow([-1] * len(ctx.step.new_classes), NewClassInit.ORIGIN, ctx.generator)

@@ -60,6 +60,7 @@ class Method:
     joint: ClassVar[bool] = False  # True: train the last step's classes offline, in one step
     default_head: ClassVar[HeadKind] = HeadKind.HYPERBOLIC  # used unless the user picks a head
     exportable: ClassVar[bool] = True  # False: its decision needs more than topics-export folds
+    flat_classes: ClassVar[bool] = False  # True: one channel per labelled class, no taxonomy nodes
 
     def __init__(self, options: Any) -> None:
         self.options = options
@@ -67,7 +68,7 @@ class Method:
     @property
     def flat(self) -> bool:
         """True: one channel per labelled class and no taxonomy nodes (flat classifiers)."""
-        return False
+        return self.flat_classes
 
     def init_new_classes(self, model: SegmentationNet, ctx: StepContext) -> None:
         """Append the step's new channels to the head (default: offsets at the origin)."""

@@ -56,9 +56,7 @@ class DKD(Method):
     default_head = HeadKind.EUCLIDEAN
     exportable = False
 
-    @property
-    def flat(self) -> bool:
-        return True
+    flat_classes = True
 
     def init_new_classes(self, model: SegmentationNet, ctx: StepContext) -> None:
         new = list(ctx.step.new_classes)

@@ -33,9 +33,7 @@ class FineTune(Method):
     Options = FineTuneOptions
     default_head = HeadKind.EUCLIDEAN
 
-    @property
-    def flat(self) -> bool:
-        return True
+    flat_classes = True
 
     def loss(self, model: SegmentationNet, out: NetOutput, old_out: NetOutput | None, labels: Tensor,
              ctx: StepContext) -> dict[str, Tensor]:

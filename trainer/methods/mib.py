@@ -64,9 +64,7 @@ class MiB(Method):
     Options = MiBOptions
     default_head = HeadKind.EUCLIDEAN
 
-    @property
-    def flat(self) -> bool:
-        return True
+    flat_classes = True
 
     def init_new_classes(self, model: SegmentationNet, ctx: StepContext) -> None:
         if self.options.background_init:

@@ -63,9 +63,7 @@ class MicroSeg(Method):
     default_head = HeadKind.EUCLIDEAN
     exportable = False
 
-    @property
-    def flat(self) -> bool:
-        return True
+    flat_classes = True
 
     def outputs(self, model: SegmentationNet, images: Tensor, out: NetOutput) -> NetOutput:
         regions = region_ids(images, out.embedding.shape[-2:], self.options.proposals)

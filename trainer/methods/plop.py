@@ -72,9 +72,7 @@ class PLOP(Method):
     Options = PLOPOptions
     default_head = HeadKind.EUCLIDEAN
 
-    @property
-    def flat(self) -> bool:
-        return True
+    flat_classes = True
 
     def init_new_classes(self, model: SegmentationNet, ctx: StepContext) -> None:
         background_init(model, ctx)
