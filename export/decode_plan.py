@@ -5,8 +5,8 @@ For logits z (C channels) at the output stride:
 
 - candidate scores S = Decode · [log σ(z); log σ(−z)]   (N candidates; see ProtocolStep.decode_matrix)
 - node path log-probabilities L = Path · log σ(z)        (C nodes; Path[v, a] = 1 when a ∈ A(v))
-- per candidate c, K_c = #{d : L(anc_d(c)) ≥ log τ}, the number of qualifying nodes on its path;
-  path probabilities never grow with depth, so the qualifying nodes are the first K_c ones.
+- per candidate c, K_c = #{a ∈ A(c) : L_a ≥ log τ} = OnPath · [L ≥ log τ], the number of qualifying
+  nodes on its path; path probabilities never grow with depth, so those are the first K_c ones.
 
 Then S is upsampled bilinearly and K by nearest neighbour to the input size; per pixel the label is
 c* = argmax S, the confidence exp(max S), and the hierarchy node anc_{K_c*}(c*) (−1 when even the
@@ -24,13 +24,12 @@ from topics.protocol import ProtocolStep
 
 @dataclass(frozen=True)
 class DecodePlan:
-    """decode (N, 2C) and path (C, C) 0/1 float32; path_index (N·Dmax,) int64 channel of the depth-d
-    ancestor of candidate c (C = a padding channel of −inf); node_of (N, Dmax + 1) int64 with
-    node_of[c, k] = the depth-k node of c's path, node_of[c, 0] = −1."""
+    """decode (N, 2C), path (C, C) and on_path (N, C) 0/1 float32 (on_path[c, a] = 1 when a ∈ A(c));
+    node_of (N, Dmax + 1) int64 with node_of[c, k] = the depth-k node of c's path, node_of[c, 0] = −1."""
 
     decode: np.ndarray
     path: np.ndarray
-    path_index: np.ndarray
+    on_path: np.ndarray
     node_of: np.ndarray
     max_depth: int
     threshold: float
@@ -46,20 +45,17 @@ class DecodePlan:
 
 def plan_decode(step: ProtocolStep, threshold: float) -> DecodePlan:
     """The tables of ``step``'s decision with hierarchy threshold ``threshold`` (0 < τ < 1)."""
-    channels = step.num_classes
     ancestors = step.ancestor_matrix
     depth = ancestors.sum(axis=1)
     max_depth = int(depth.max())
-    path_index = np.full((len(step.candidates), max_depth), channels, dtype=np.int64)
     node_of = np.full((len(step.candidates), max_depth + 1), -1, dtype=np.int64)
     for row, candidate in enumerate(step.candidates):
         chain = sorted(np.flatnonzero(ancestors[candidate]), key=lambda a: depth[a])
-        path_index[row, : len(chain)] = chain
         node_of[row, 1 : len(chain) + 1] = chain
     return DecodePlan(
         decode=step.decode_matrix.astype(np.float32),
         path=ancestors.astype(np.float32),
-        path_index=path_index.reshape(-1),
+        on_path=ancestors[list(step.candidates)].astype(np.float32),
         node_of=node_of,
         max_depth=max_depth,
         threshold=float(threshold),

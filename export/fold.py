@@ -118,7 +118,7 @@ def decision(hier: GraphBuilder, g: GraphBuilder, logits: str, image: str, plan:
     both = hier.op("Concat", [positive, negative], axis=1)
     scores = hier.op("Conv", [both, hier.const("decode", plan.decode[:, :, None, None])])
     path = hier.op("Conv", [positive, hier.const("path", plan.path[:, :, None, None])])
-    counts = _qualifying_counts(hier, path, scores, plan)
+    counts = _qualifying_counts(hier, path, plan)
     size = _output_size(g, scores, image, static_size)
     full = g.op("Resize", [scores, "", "", size], output=SCORES, mode="linear", coordinate_transformation_mode="half_pixel")
     labels = g.op("ArgMax", [full], axis=1, keepdims=1)  # (B, 1, H, W)
@@ -159,20 +159,12 @@ def _count_at_pixels(g: GraphBuilder, counts: str, labels: str, size: str, plan:
     return g.op("Cast", [g.op("Reshape", [picked, g.op("Shape", [labels])])], to=TensorProto.INT64)
 
 
-def _qualifying_counts(g: GraphBuilder, path: str, scores: str, plan: DecodePlan) -> str:
-    """(B, N, h, w) float: per candidate, the number of path nodes with log-probability ≥ log τ."""
-    shape = g.op("Shape", [path])
-    pad_shape = g.op("Concat", [g.op("Slice", [shape, g.const("s0", np.array([0], np.int64)), g.const("s1", np.array([1], np.int64))]),
-                                g.const("one_i", np.array([1], np.int64)),
-                                g.op("Slice", [shape, g.const("s2", np.array([2], np.int64)), g.const("s4", np.array([4], np.int64))])], axis=0)
-    minus_inf = g.op("Expand", [g.const("minus_inf", np.array(-np.inf, np.float32)), pad_shape])
-    padded = g.op("Concat", [path, minus_inf], axis=1)
-    gathered = g.op("Gather", [padded, g.const("path_index", plan.path_index)], axis=1)  # (B, N·Dmax, h, w)
-    grouped = g.op("Reshape", [gathered, g.const("group", np.array([0, plan.num_candidates, plan.max_depth, -1], np.int64))])
-    passed = g.op("Cast", [g.op("GreaterOrEqual", [grouped, g.const("log_tau", np.array(math.log(plan.threshold), np.float32))])],
+def _qualifying_counts(g: GraphBuilder, path: str, plan: DecodePlan) -> str:
+    """(B, N, h, w) float: per candidate, the number of its path nodes with log-probability ≥ log τ,
+    one 1×1 convolution of the 0/1 indicator map with the candidates' ancestor matrix."""
+    passed = g.op("Cast", [g.op("GreaterOrEqual", [path, g.const("log_tau", np.array(math.log(plan.threshold), np.float32))])],
                   to=TensorProto.FLOAT)
-    counts = g.op("ReduceSum", [passed, g.const("axis2", np.array([2], np.int64))], keepdims=0)  # (B, N, h·w)
-    return g.op("Reshape", [counts, g.op("Shape", [scores])])
+    return g.op("Conv", [passed, g.const("count", plan.on_path[:, :, None, None])])
 
 
 def _output_size(g: GraphBuilder, scores: str, image: str, static_size: tuple[int, int] | None) -> str:

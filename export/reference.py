@@ -42,7 +42,7 @@ class ReferencePipeline(nn.Module):
         self.model = model.eval()
         self.register_buffer("decode", torch.from_numpy(plan.decode))
         self.register_buffer("path", torch.from_numpy(plan.path))
-        self.register_buffer("path_index", torch.from_numpy(plan.path_index))
+        self.register_buffer("on_path", torch.from_numpy(plan.on_path))
         self.register_buffer("node_of", torch.from_numpy(plan.node_of.reshape(-1)))
         self.max_depth = plan.max_depth
         self.log_threshold = math.log(plan.threshold)
@@ -53,10 +53,7 @@ class ReferencePipeline(nn.Module):
         positive, negative = stable_logsigmoid(z), stable_logsigmoid(-z)
         scores = torch.einsum("nc,bchw->bnhw", self.decode, torch.cat([positive, negative], dim=1))
         path = torch.einsum("vc,bchw->bvhw", self.path, positive)
-        padded = torch.cat([path, torch.full_like(path[:, :1], float("-inf"))], dim=1)
-        batch, _, height, width = z.shape
-        per_depth = padded[:, self.path_index].view(batch, -1, self.max_depth, height, width)
-        qualifying = (per_depth >= self.log_threshold).float().sum(dim=2)
+        qualifying = torch.einsum("nv,bvhw->bnhw", self.on_path, (path >= self.log_threshold).float())
         size = image.shape[1:3]
         scores = F.interpolate(scores, size=size, mode="bilinear", align_corners=False)
         best, labels = scores.max(dim=1, keepdim=True)

@@ -50,15 +50,12 @@ class HyperbolicHead(nn.Module):
     def num_classes(self) -> int:
         return self.offsets.shape[0]
 
-    def clip(self, embedding: Tensor) -> Tensor:
-        return poincare.clip_features(embedding, self.clip_radius, dim=1)
-
     def forward(self, embedding: Tensor) -> Tensor:
-        return poincare.mlr_logits(self.clip(embedding), self.offsets, self.normals, c=self.curvature)
+        return poincare.mlr_logits(embedding, self.offsets, self.normals, c=self.curvature, radius=self.clip_radius)
 
     def radius(self, embedding: Tensor) -> Tensor:
         """(B, 1, h, w) geodesic distance of each pixel's ball point to the origin."""
-        return poincare.dist0_from_features(self.clip(embedding), c=self.curvature, dim=1)
+        return poincare.dist0_from_features(embedding, c=self.curvature, radius=self.clip_radius)
 
     def ball_parameters(self) -> list[nn.Parameter]:
         return [self.offsets]

@@ -52,7 +52,11 @@ TANH_CLAMP = 15.0
 
 
 def require_finite(tensor: Tensor, what: str) -> Tensor:
-    """``tensor`` unchanged; ``NonFiniteError`` when it holds NaN or ±inf (never propagate those)."""
+    """``tensor`` unchanged; ``NonFiniteError`` when it holds NaN or ±inf (never propagate those).
+
+    Feature maps are checked through their ``robust_norm``, which is non-finite exactly when some
+    component is (finite huge components do not overflow it) and is D times smaller.
+    """
     if not torch.isfinite(tensor).all():
         bad = (~torch.isfinite(tensor)).sum().item()
         raise NonFiniteError(f"{what} holds {bad} NaN or infinite values; the hyperbolic maths needs finite inputs")
@@ -67,8 +71,12 @@ def robust_norm(v: Tensor, dim: int, keepdim: bool = True) -> Tensor:
     """
     # ‖v‖ = m‖v/m‖ for any m > 0, so m carries no gradient; detaching it avoids inf/inf in backward
     scale = v.detach().abs().amax(dim=dim, keepdim=True)
-    scale = torch.where(scale > 0, scale, torch.ones_like(scale))
-    norm = scale * torch.linalg.vector_norm(v / scale, dim=dim, keepdim=True)
+    scale = torch.where(scale == 0, torch.ones_like(scale), scale)  # NaN and inf stay: they must show
+    unit = v / scale
+    squares = (unit * unit).sum(dim=dim, keepdim=True)  # much faster than vector_norm over dim 1
+    zero = squares == 0
+    root = torch.where(zero, torch.zeros_like(squares), torch.sqrt(torch.where(zero, torch.ones_like(squares), squares)))
+    norm = scale * root  # the inner where keeps sqrt's gradient finite at the zero vector
     return norm if keepdim else norm.squeeze(dim)
 
 
@@ -76,7 +84,7 @@ def clip_features(f: Tensor, radius: float, dim: int = 1) -> Tensor:
     """Guo et al.'s feature clipping: f · min(1, r/‖f‖). Any shape; ``dim`` is the embedding axis.
 
     ``NonFiniteError`` for NaN or infinite features."""
-    norm = robust_norm(require_finite(f, "features"), dim)
+    norm = require_finite(robust_norm(f, dim), "features")  # non-finite exactly when f is
     # r·(f/‖f‖) rather than f·(r/‖f‖): the gradient of the latter sums f·grad over the embedding,
     # which overflows float32 for huge features
     unit = f / norm.clamp_min(NORM_FLOOR)
@@ -91,19 +99,8 @@ def expmap0(f: Tensor, *, c: float, dim: int = 1) -> Tensor:
     √c‖f‖ = 9 on: clip features first (``clip_features``), or ``project`` the result.
     """
     sqrt_c = math.sqrt(c)
-    z = (sqrt_c * robust_norm(require_finite(f, "features"), dim)).clamp_min(NORM_FLOOR)
+    z = (sqrt_c * require_finite(robust_norm(f, dim), "features")).clamp_min(NORM_FLOOR)
     return f * (torch.tanh(z) / z)
-
-
-def ball_radius_terms(f: Tensor, *, c: float, dim: int = 1) -> tuple[Tensor, Tensor]:
-    """For x = expmap0(f): (c‖x‖², 1 − c‖x‖²) computed from f as (tanh², 1/cosh²) of √c‖f‖.
-
-    Both have ``f``'s shape with ``dim`` reduced to 1. The second term is accurate even where
-    c‖x‖² rounds to 1 in float32.
-    """
-    z = (math.sqrt(c) * robust_norm(f, dim)).clamp(max=TANH_CLAMP)
-    t = torch.tanh(z)
-    return t * t, 1.0 / torch.cosh(z) ** 2
 
 
 def project(x: Tensor, *, c: float, dim: int = -1, eps: float | None = None) -> Tensor:
@@ -130,13 +127,15 @@ def dist0(x: Tensor, *, c: float, dim: int = -1, keepdim: bool = False) -> Tenso
     return 2.0 / sqrt_c * torch.atanh(z)
 
 
-def dist0_from_features(f: Tensor, *, c: float, dim: int = 1) -> Tensor:
-    """dist0(expmap0(f)) without the round trip: (2/√c)·artanh(tanh(√c‖f‖)) = 2‖f‖.
+def dist0_from_features(f: Tensor, *, c: float, dim: int = 1, radius: float | None = None) -> Tensor:
+    """dist0(expmap0(f')) without the round trip: (2/√c)·artanh(tanh(√c‖f'‖)) = 2‖f'‖, f' being f
+    clipped to norm ``radius`` (or f), i.e. 2·min(‖f‖, r).
 
     Exact for any ‖f‖ (the round trip saturates in float32 near the boundary). Shape of ``f``
     with ``dim`` reduced to 1.
     """
-    return 2.0 * robust_norm(f, dim)
+    norm = robust_norm(f, dim)
+    return 2.0 * (norm if radius is None else norm.clamp(max=radius))
 
 
 def folded_hyperplanes(p: Tensor, a: Tensor, *, c: float) -> tuple[Tensor, Tensor, Tensor, Tensor]:
@@ -152,29 +151,44 @@ def folded_hyperplanes(p: Tensor, a: Tensor, *, c: float) -> tuple[Tensor, Tenso
     return w, pi, b, a_norm.squeeze(-1)
 
 
-def hyperplane_distance(f: Tensor, p: Tensor, a: Tensor, *, c: float) -> Tensor:
-    """Signed distances d(expmap0(f); p_k, a_k) of every pixel to every hyperplane, folded form.
+def hyperplane_distance(f: Tensor, p: Tensor, a: Tensor, *, c: float, radius: float | None = None) -> Tensor:
+    """Signed distances d(expmap0(f'); p_k, a_k) of every pixel to every hyperplane, folded form.
 
-    f: (B, D, H, W) Euclidean features (already clipped if desired); p, a: (K, D).
-    Returns (B, K, H, W) in f's dtype. With x = expmap0(f) and y_k = ⟨x, W_k⟩ (a 1×1 conv):
-    d = asinh( 2√c (y − π(1 + c s)) / ((1 − c s) · B) ) / √c, where c s = tanh²(√c‖f‖).
-    B_k is clamped to ≥ NORM_FLOOR; offsets should be kept inside the ball with ``project``.
+    f: (B, D, H, W) Euclidean features; f' = f clipped to norm ``radius`` (Guo et al.), or f itself
+    when ``radius`` is None; p, a: (K, D). Returns (B, K, H, W) in f's dtype. With x = expmap0(f')
+    and y_k = ⟨x, W_k⟩ (a 1×1 conv): d = asinh( 2√c (y − π(1 + c s)) / ((1 − c s) · B) ) / √c, where
+    c s = tanh²(√c‖f'‖) and 1 − c s = 1/cosh²(√c‖f'‖). The norm of f is taken once. B_k is clamped
+    to ≥ NORM_FLOOR; offsets should be kept inside the ball with ``project``.
     """
     sqrt_c = math.sqrt(c)
     w, pi, b, _ = folded_hyperplanes(p, a, c=c)
-    x = expmap0(f, c=c, dim=1)
-    cs, one_minus_cs = ball_radius_terms(f, c=c, dim=1)
-    y = torch.nn.functional.conv2d(x, w[:, :, None, None])
+    norm = require_finite(robust_norm(f, dim=1), "features")  # non-finite exactly when f is
+    if radius is not None:
+        f = torch.where(norm > radius, radius * (f / norm.clamp_min(NORM_FLOOR)), f)
+        norm = norm.clamp(max=radius)
+    z = (sqrt_c * norm).clamp_min(NORM_FLOOR)
+    t = torch.tanh(z)
+    x = f * (t / z)
+    cs, one_minus_cs = t * t, 1.0 / torch.cosh(z.clamp(max=TANH_CLAMP)) ** 2
+    batch, _, height, width = x.shape
+    y = (w @ x.reshape(batch, x.shape[1], -1)).view(batch, -1, height, width)  # the 1×1 conv, as a matmul
     numerator = y - pi[None, :, None, None] * (1.0 + cs)
     denominator = one_minus_cs * b.clamp_min(NORM_FLOOR)[None, :, None, None]
-    return torch.asinh(2.0 * sqrt_c * numerator / denominator) / sqrt_c
+    return asinh(2.0 * sqrt_c * numerator / denominator) / sqrt_c
 
 
-def mlr_logits(f: Tensor, p: Tensor, a: Tensor, *, c: float) -> Tensor:
-    """Poincaré MLR logits ζ_k = 2‖a_k‖ · d(expmap0(f); p_k, a_k). Shapes as ``hyperplane_distance``."""
+def asinh(z: Tensor) -> Tensor:
+    """asinh(z) = sign(z)·log1p(|z| + z²/(1 + √(1 + z²))): exact, accurate near 0, twice as fast as
+    torch.asinh on CPU. |z| is capped at 1e18 (asinh 42.1) so that z² stays finite in float32."""
+    a = z.abs().clamp(max=1e18)
+    return torch.sign(z) * torch.log1p(a + a * a / (1.0 + torch.sqrt(1.0 + a * a)))
+
+
+def mlr_logits(f: Tensor, p: Tensor, a: Tensor, *, c: float, radius: float | None = None) -> Tensor:
+    """Poincaré MLR logits ζ_k = 2‖a_k‖ · d(expmap0(f'); p_k, a_k). Shapes as ``hyperplane_distance``."""
     require_finite(p, "class offsets")
     a_norm = robust_norm(require_finite(a, "class normals"), dim=-1).squeeze(-1)
-    return 2.0 * a_norm[None, :, None, None] * hyperplane_distance(f, p, a, c=c)
+    return 2.0 * a_norm[None, :, None, None] * hyperplane_distance(f, p, a, c=c, radius=radius)
 
 
 def point_hyperplane_distance(x: Tensor, p: Tensor, a: Tensor, *, c: float) -> Tensor:
@@ -188,7 +202,7 @@ def point_hyperplane_distance(x: Tensor, p: Tensor, a: Tensor, *, c: float) -> T
     a_hat = a / robust_norm(a, dim=-1).clamp_min(NORM_FLOOR)
     wa = (w * a_hat[None]).sum(dim=-1)
     ww = (w * w).sum(dim=-1)
-    return torch.asinh(2.0 * sqrt_c * wa / (1.0 - c * ww).clamp_min(NORM_FLOOR)) / sqrt_c
+    return asinh(2.0 * sqrt_c * wa / (1.0 - c * ww).clamp_min(NORM_FLOOR)) / sqrt_c
 
 
 def riemannian_gradient(p: Tensor, grad: Tensor, *, c: float) -> Tensor:
