@@ -12,6 +12,7 @@ method's defaults). Outputs: OUT/report.md (tables and claims), OUT/results.json
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -20,6 +21,7 @@ import statistics
 import subprocess
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -39,11 +41,15 @@ class Mode:
     protocols: tuple[str, ...]
     methods: tuple[str, ...]
     ablations: bool
+    curvatures: tuple[float, ...] = (0.1, 1.0, 2.0, 5.0, 10.0)
+    taxonomies: tuple[str, ...] = ("h2", "h3a", "h4", "h4a", "h5a", "h6")
+    schedule_ablation: bool = True
 
 
-QUICK = Mode(train=120, val=40, epochs_base=4, epochs_incremental=2, seeds=(0,), protocols=("14-1", "7-18h"),
-             methods=("finetune", "mib", "topics"), ablations=True)
-FULL = Mode(train=300, val=100, epochs_base=12, epochs_incremental=6, seeds=(0, 1, 2), protocols=PROTOCOLS,
+QUICK = Mode(train=60, val=20, epochs_base=2, epochs_incremental=1, seeds=(0,), protocols=("14-1", "7-18h"),
+             methods=("finetune", "mib", "topics"), ablations=True, curvatures=(1.0, 2.0, 5.0), taxonomies=("h2", "h6"),
+             schedule_ablation=False)
+FULL = Mode(train=300, val=100, epochs_base=10, epochs_incremental=5, seeds=(0, 1, 2), protocols=PROTOCOLS,
             methods=METHODS, ablations=True)
 
 
@@ -69,7 +75,7 @@ def ablations(mode: Mode) -> dict[str, list[tuple[str, Experiment]]]:
         return Experiment(f"abl_{name}", "14-1", "topics", 0, tuple(options), preset or {}, base)
 
     flat_eu = {"model": {"head": "euclidean"}, "method_options": {"hierarchical_loss": "flat-bce"}}
-    return {
+    tables = {
         "elements": [
             ("Euclidean, no PL, flat BCE", variant("eu_nopl", {**flat_eu, "method_options": {**flat_eu["method_options"], "pseudo_labels": False,
                                                                                               "relation_weight": 0.0, "radius_weight": 0.0}})),
@@ -89,10 +95,10 @@ def ablations(mode: Mode) -> dict[str, list[tuple[str, Experiment]]]:
             ("tree-min + margin", variant("loss_margin", {"method_options": {"hierarchical_loss": "tree-min+margin"}})),
         ],
         "curvature": [(f"c = {c}", variant(f"c{c}", options=("--curvature", str(c))) if c != 2.0 else topics)
-                      for c in (0.1, 1.0, 2.0, 5.0, 10.0)],
+                      for c in mode.curvatures],
         "taxonomy": [(name.upper(), variant(f"tax_{name}", options=("--taxonomy", name)) if name != "h6" else topics)
-                     for name in ("h2", "h3a", "h4", "h4a", "h5a", "h6")],
-        "incremental schedule": [
+                     for name in mode.taxonomies],
+        "incremental schedule": [] if not mode.schedule_ablation else [
             ("lr 0.01, base epochs (default)", topics),
             ("lr 0.001", variant("lr0.001", options=("--lr-incremental", "0.001"), base=share)),
             ("lr 0.05", variant("lr0.05", options=("--lr-incremental", "0.05"), base=share)),
@@ -103,12 +109,13 @@ def ablations(mode: Mode) -> dict[str, list[tuple[str, Experiment]]]:
             ("parent", variant("init_parent", {"method_options": {"new_class_init": "parent"}}, base=share)),
         ],
     }
+    return {title: rows for title, rows in tables.items() if rows}
 
 
 def main_experiments(mode: Mode) -> list[Experiment]:
-    runs = []
-    for protocol in mode.protocols:
-        for seed in mode.seeds:
+    runs = []  # seed-major, so an interrupted run already holds one complete seed
+    for seed in mode.seeds:
+        for protocol in mode.protocols:
             for method in (*mode.methods, "joint"):
                 runs.append(Experiment(f"{method}_{protocol}_s{seed}", protocol, method, seed))
     return runs
@@ -132,7 +139,7 @@ def write_preset(path: Path, preset: dict) -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
-def run(experiment: Experiment, data: Path, out: Path, mode: Mode, log) -> dict:
+def run(experiment: Experiment, data: Path, out: Path, mode: Mode, log, threads: int) -> dict:
     folder = out / "runs" / experiment.name
     metrics = folder / "metrics.json"
     if metrics.is_file() and (folder / "done").is_file():
@@ -144,7 +151,7 @@ def run(experiment: Experiment, data: Path, out: Path, mode: Mode, log) -> dict:
             shutil.copy(source, folder / "step0.pt")
     cmd = [str(Path(sys.executable).parent / "topics-train"), "--data", str(data), "--out", str(folder), "--protocol", experiment.protocol,
            "--method", experiment.method, "--seed", str(experiment.seed), "--epochs-base", str(mode.epochs_base),
-           "--epochs-incremental", str(mode.epochs_incremental), *experiment.options]
+           "--epochs-incremental", str(mode.epochs_incremental), "--threads", str(threads), *experiment.options]
     if experiment.method in EUCLIDEAN and "--head" not in experiment.options:
         cmd += ["--head", "euclidean"]
     if experiment.preset:
@@ -157,9 +164,10 @@ def run(experiment: Experiment, data: Path, out: Path, mode: Mode, log) -> dict:
         if (folder / "step0.pt").exists() and experiment.base_from and "another configuration" in result.stderr:
             (folder / "step0.pt").unlink()  # a copied base that does not fit: train it instead
             return run(Experiment(experiment.name, experiment.protocol, experiment.method, experiment.seed, experiment.options,
-                                  experiment.preset, None), data, out, mode, log)
+                                  experiment.preset, None), data, out, mode, log, threads)
         raise SystemExit(f"{experiment.name} failed: {result.stderr.strip().splitlines()[-1] if result.stderr else result.returncode}")
     (folder / "done").write_text(f"{time.perf_counter() - start:.0f} s\n")
+    log(f"finished {experiment.name} in {time.perf_counter() - start:.0f} s")
     return json.loads(metrics.read_text())
 
 
@@ -271,14 +279,14 @@ def claims(results: dict, mode: Mode, tables: dict) -> list[dict]:
         tm = value("topics_14-1_s0")
         out.append({"claim": "tree-min beats hierarchical BCE and CE", "held": tm > value("abl_loss_hbce") and tm > value("abl_loss_hce"),
                     "numbers": {"tree-min": round(tm, 2), "hierarchical BCE": round(value("abl_loss_hbce"), 2), "hierarchical CE": round(value("abl_loss_hce"), 2)}})
-        deeper = {name: value(f"abl_tax_{name}") for name in ("h3a", "h4", "h4a", "h5a")} | {"h6": tm}
+        deeper = {name: value(f"abl_tax_{name}") for name in mode.taxonomies if name not in ("h2", "h6")} | {"h6": tm}
         out.append({"claim": "deeper taxonomies beat H2", "held": all(v > value("abl_tax_h2") for v in deeper.values()),
                     "numbers": {"h2": round(value("abl_tax_h2"), 2), **{k: round(v, 2) for k, v in deeper.items()}}})
         out.append({"claim": "L_dist helps (PL + L_hier, then + L_dist)", "held": value("abl_hy_dist") > value("abl_hy_pl_hier"),
                     "numbers": {"without": round(value("abl_hy_pl_hier"), 2), "with L_dist": round(value("abl_hy_dist"), 2)}})
         out.append({"claim": "L_rel helps (TOPICS without L_rel, then with)", "held": tm > value("abl_hy_dist"),
                     "numbers": {"without L_rel": round(value("abl_hy_dist"), 2), "TOPICS": round(tm, 2)}})
-        curv = {c: value(f"abl_c{c}") if c != 2.0 else tm for c in (0.1, 1.0, 2.0, 5.0, 10.0)}
+        curv = {c: value(f"abl_c{c}") if c != 2.0 else tm for c in mode.curvatures}
         best_c = max(curv, key=curv.get)
         out.append({"claim": "c = 2 is near the best curvature (within 1 pp of the best)", "held": curv[2.0] >= curv[best_c] - 1.0,
                     "numbers": {f"c={c}": round(v, 2) for c, v in curv.items()}})
@@ -290,7 +298,7 @@ def write_report(out: Path, mode: Mode, results: dict, args, plots: list[str], c
         "# TOPICS paper tables on the synthetic benchmark",
         "",
         f"Command: `{' '.join(sys.argv)}`  ",
-        f"Mode: {'quick' if args.quick else 'full'}; data: {mode.train} train + {mode.val} val synthetic images at 256x512 (seed 0); "
+        f"Mode: {'quick' if args.quick else 'full'}; {args.jobs} experiment(s) side by side; data: {mode.train} train + {mode.val} val synthetic images at 256x512 (seed 0); "
         f"epochs: base {mode.epochs_base}, incremental {mode.epochs_incremental}; seeds: {', '.join(map(str, mode.seeds))}.  ",
         f"Machine: {os.cpu_count()} CPUs, {platform_line()}; mIoU (%) on the val split after the last step (mean ± std over seeds).",
         "",
@@ -329,9 +337,22 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="a small version (about 20 minutes)")
     parser.add_argument("--data", type=Path, help="an existing synthetic dataset (default: generated under OUT)")
     parser.add_argument("--notes", type=Path, help="Markdown notes on the claims to include in the report")
+    parser.add_argument("--jobs", type=int, default=1, help="experiments run side by side; CPU threads are split among them")
+    for name in ("train", "val", "epochs-base", "epochs-incremental"):
+        parser.add_argument(f"--{name}", type=int, help=f"override the mode's {name.replace('-', ' ')}")
+    parser.add_argument("--seeds", type=int, help="override the number of seeds (0..N-1)")
     args = parser.parse_args()
     mode = QUICK if args.quick else FULL
+    overrides = {key: getattr(args, key) for key in ("train", "val", "epochs_base", "epochs_incremental") if getattr(args, key)}
+    if args.seeds:
+        overrides["seeds"] = tuple(range(args.seeds))
+    mode = dataclasses.replace(mode, **overrides)
     args.out.mkdir(parents=True, exist_ok=True)
+    stamp = args.out / "mode.json"
+    described = json.dumps(vars(mode), default=list, sort_keys=True)
+    if stamp.is_file() and stamp.read_text() != described:
+        raise SystemExit(f"error: {args.out} holds runs of another mode ({stamp.read_text()}); use another --out")
+    stamp.write_text(described)
     log = lambda text: print(f"[{time.strftime('%H:%M:%S')}] {text}", flush=True)  # noqa: E731
     data = args.data or args.out / "data"
     if not args.data and not (data / "synthetic.json").is_file():
@@ -341,10 +362,15 @@ def main() -> None:
     experiments = main_experiments(mode)
     if mode.ablations:
         experiments += [e for rows in ablations(mode).values() for _, e in rows]
+    unique = list({e.name: e for e in experiments}.values())
+    jobs = max(1, args.jobs)
+    threads = max(1, (os.cpu_count() or 1) // jobs)
     results: dict = {}
-    for experiment in experiments:
-        if experiment.name not in results:
-            results[experiment.name] = run(experiment, data, args.out, mode, log)
+    # Experiments that reuse another's base step wait until the first wave has trained it.
+    for wave in ([e for e in unique if not e.base_from], [e for e in unique if e.base_from]):
+        with ThreadPoolExecutor(jobs) as pool:
+            for experiment, metrics in zip(wave, pool.map(lambda e: run(e, data, args.out, mode, log, threads), wave)):
+                results[experiment.name] = metrics
     plots = plot_steps(results, mode, args.out)
     claim_rows = claims(results, mode, {})
     notes = args.notes.read_text() if args.notes else ""

@@ -85,7 +85,7 @@ def train(
     dataset: Optional[str] = typer.Option(None, help="cityscapes (default) or mapillary."),
     protocol: Optional[str] = typer.Option(None, help="Built-in protocol (14-1, 10-1, 7-18h, 7-5-4h, ...) or a file."),
     taxonomy: Optional[str] = typer.Option(None, help="Built-in tree (h6, h4, h2, h3a, h4a, h5a) or a .tree file."),
-    method: Optional[str] = typer.Option(None, help="topics (default), finetune or joint."),
+    method: Optional[str] = typer.Option(None, help="topics (default), finetune, joint, mib, plop, mib-awt, dkd or microseg."),
     steps: Optional[str] = typer.Option(None, help="Steps to train, A:B inclusive (0 = base); default all."),
     epochs: Optional[int] = typer.Option(None, help="Epochs of every step (sets base and incremental)."),
     epochs_base: Optional[int] = typer.Option(None, help="Epochs of the base step."),

@@ -2,9 +2,10 @@
 
 score_v = Σ_{a ∈ A(v)} log σ(z_a) + Σ_{c ∈ children(v)} log σ(−z_c) over the step's candidates
 (see ``ProtocolStep.decode_matrix``): the log-probability of the root-to-v path, times, for a
-partly refined parent, the probability of none of its known children. log σ is computed as
-min(z, 0) − log1p(exp(−|z|)), which is finite for any z; the sum is one matrix product, the same
-1×1 convolution the ONNX export uses.
+partly refined parent, the probability of none of its known children. log σ(z) = min(z, 0) −
+log1p(exp(−|z|)) is finite for any z (torch's fused ``logsigmoid`` evaluates exactly this), and
+log σ(−z) = log σ(z) − z; the sum is one matrix product, the same 1×1 convolution the ONNX
+export uses.
 """
 
 from __future__ import annotations
@@ -16,13 +17,14 @@ from topics.datasets import IGNORE_INDEX
 
 
 def stable_logsigmoid(z: Tensor) -> Tensor:
-    """log σ(z) = min(z, 0) − log(1 + exp(−|z|))."""
-    return torch.clamp(z, max=0.0) - torch.log1p(torch.exp(-z.abs()))
+    """log σ(z) = min(z, 0) − log(1 + exp(−|z|)), elementwise, any shape."""
+    return torch.nn.functional.logsigmoid(z)
 
 
 def candidate_scores(logits: Tensor, decode: Tensor) -> Tensor:
     """(B, C, H, W) logits, (N, 2C) decode matrix -> (B, N, H, W) log-probabilities."""
-    both = torch.cat([stable_logsigmoid(logits), stable_logsigmoid(-logits)], dim=1)
+    positive = stable_logsigmoid(logits)
+    both = torch.cat([positive, positive - logits], dim=1)
     return torch.einsum("nc,bchw->bnhw", decode.to(logits.dtype), both)
 
 

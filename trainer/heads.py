@@ -63,16 +63,16 @@ class HyperbolicHead(nn.Module):
     @torch.no_grad()
     def grow(self, parents: Sequence[int], init: NewClassInit, generator: torch.Generator | None = None) -> None:
         """Append ``len(parents)`` classes; ``parents[i]`` is the new class's parent channel or -1."""
-        new = len(parents)
-        offsets = torch.zeros(new, self.embed_dim)
-        normals = torch.randn(new, self.embed_dim, generator=generator) * self.normal_std
+        old, new = self.num_classes, len(parents)
+        offsets = torch.cat([self.offsets.data, torch.zeros(new, self.embed_dim)])
+        normals = torch.cat([self.normals.data, torch.randn(new, self.embed_dim, generator=generator) * self.normal_std])
         if NewClassInit(init) is NewClassInit.PARENT:
             for i, parent in enumerate(parents):
-                if parent >= 0:
-                    offsets[i] = self.offsets[parent]
-                    normals[i] = self.normals[parent] * (1 + PARENT_INIT_NOISE * torch.randn(self.embed_dim, generator=generator))
-        self.offsets = nn.Parameter(torch.cat([self.offsets.data, offsets]))
-        self.normals = nn.Parameter(torch.cat([self.normals.data, normals]))
+                if 0 <= parent < old + i:  # a parent new in this step is copied once it is initialised itself
+                    offsets[old + i] = offsets[parent]
+                    normals[old + i] = normals[parent] * (1 + PARENT_INIT_NOISE * torch.randn(self.embed_dim, generator=generator))
+        self.offsets = nn.Parameter(offsets)
+        self.normals = nn.Parameter(normals)
 
 
 class EuclideanHead(nn.Module):
@@ -99,13 +99,13 @@ class EuclideanHead(nn.Module):
 
     @torch.no_grad()
     def grow(self, parents: Sequence[int], init: NewClassInit, generator: torch.Generator | None = None) -> None:
-        new = len(parents)
-        weight = torch.randn(new, self.embed_dim, generator=generator) / math.sqrt(self.embed_dim)
-        bias = torch.zeros(new)
+        old, new = self.num_classes, len(parents)
+        weight = torch.cat([self.weight.data, torch.randn(new, self.embed_dim, generator=generator) / math.sqrt(self.embed_dim)])
+        bias = torch.cat([self.bias.data, torch.zeros(new)])
         if NewClassInit(init) is NewClassInit.PARENT:
             for i, parent in enumerate(parents):
-                if parent >= 0:
-                    weight[i] = self.weight[parent] * (1 + PARENT_INIT_NOISE * torch.randn(self.embed_dim, generator=generator))
-                    bias[i] = self.bias[parent]
-        self.weight = nn.Parameter(torch.cat([self.weight.data, weight]))
-        self.bias = nn.Parameter(torch.cat([self.bias.data, bias]))
+                if 0 <= parent < old + i:  # a parent new in this step is copied once it is initialised itself
+                    weight[old + i] = weight[parent] * (1 + PARENT_INIT_NOISE * torch.randn(self.embed_dim, generator=generator))
+                    bias[old + i] = bias[parent]
+        self.weight = nn.Parameter(weight)
+        self.bias = nn.Parameter(bias)

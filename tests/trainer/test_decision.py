@@ -13,10 +13,19 @@ def step(name="14-1", index=0):
     return plan_protocol(load_protocol(name, "cityscapes"), load_taxonomy("h6", "cityscapes"))[index]
 
 
-def test_stable_logsigmoid_matches_torch_and_stays_finite():
-    z = torch.tensor([-1e30, -100.0, -20.0, 0.0, 20.0, 1e30])
-    torch.testing.assert_close(stable_logsigmoid(z), torch.nn.functional.logsigmoid(z))
-    assert torch.isfinite(stable_logsigmoid(torch.tensor([-1e30]))).all()
+def test_stable_logsigmoid_matches_the_closed_form_and_its_asymptotes():
+    moderate = torch.linspace(-30, 30, 121, dtype=torch.float64)
+    torch.testing.assert_close(stable_logsigmoid(moderate.float()), torch.log(torch.sigmoid(moderate)).float())
+    # log σ(z) → z for z → −∞ and → −exp(−z) ≈ 0 for z → +∞; the naive log(sigmoid(z)) gives −inf below about −104.
+    huge = torch.tensor([-1e30, -3e38, -200.0, 200.0, 1e30])
+    torch.testing.assert_close(stable_logsigmoid(huge), torch.tensor([-1e30, -3e38, -200.0, 0.0, 0.0]))
+
+
+def test_candidate_scores_stay_finite_for_huge_logits_of_either_sign():
+    s = step()
+    z = torch.full((1, s.num_classes, 1, 2), 1e30)
+    z[..., 1] = -1e30
+    assert torch.isfinite(candidate_scores(z, torch.from_numpy(s.decode_matrix))).all()
 
 
 def test_leaf_score_is_the_product_of_path_sigmoids():

@@ -39,6 +39,16 @@ def test_parent_initialisation_starts_a_child_near_its_parent():
     assert cos > 0.95
 
 
+@pytest.mark.parametrize("make", [lambda: HyperbolicHead(8, 3, curvature=2.0, clip_radius=1.0), lambda: EuclideanHead(8, 3)])
+def test_parent_initialisation_follows_a_parent_added_in_the_same_step(make):
+    # A step may add an internal node (parent 1) and its leaf (parent = the new node, index 3).
+    head = make()
+    head.grow([1, 3], NewClassInit.PARENT, torch.Generator().manual_seed(0))
+    weights = head.normals if isinstance(head, HyperbolicHead) else head.weight
+    assert weights.shape[0] == 5
+    assert torch.nn.functional.cosine_similarity(weights[4], weights[1], dim=0) > 0.9
+
+
 def test_riemannian_step_matches_geoopt_and_stays_in_the_ball():
     torch.manual_seed(0)
     start = poincare.project(torch.randn(4, 3), c=2.0, eps=0.3)  # inside the ball
