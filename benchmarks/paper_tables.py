@@ -139,7 +139,8 @@ def write_preset(path: Path, preset: dict) -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
-def run(experiment: Experiment, data: Path, out: Path, mode: Mode, log, threads: int) -> dict:
+def run(experiment: Experiment, data: Path, out: Path, mode: Mode, log, threads: int) -> dict | None:
+    """The experiment's metrics, training it unless a finished run is on disk; None if it failed."""
     folder = out / "runs" / experiment.name
     metrics = folder / "metrics.json"
     if metrics.is_file() and (folder / "done").is_file():
@@ -165,7 +166,8 @@ def run(experiment: Experiment, data: Path, out: Path, mode: Mode, log, threads:
             (folder / "step0.pt").unlink()  # a copied base that does not fit: train it instead
             return run(Experiment(experiment.name, experiment.protocol, experiment.method, experiment.seed, experiment.options,
                                   experiment.preset, None), data, out, mode, log, threads)
-        raise SystemExit(f"{experiment.name} failed: {result.stderr.strip().splitlines()[-1] if result.stderr else result.returncode}")
+        log(f"FAILED {experiment.name}: {result.stderr.strip().splitlines()[-1] if result.stderr else result.returncode}")
+        return None
     (folder / "done").write_text(f"{time.perf_counter() - start:.0f} s\n")
     log(f"finished {experiment.name} in {time.perf_counter() - start:.0f} s")
     return json.loads(metrics.read_text())
@@ -371,6 +373,9 @@ def main() -> None:
         with ThreadPoolExecutor(jobs) as pool:
             for experiment, metrics in zip(wave, pool.map(lambda e: run(e, data, args.out, mode, log, threads), wave)):
                 results[experiment.name] = metrics
+    failed = [name for name, metrics in results.items() if metrics is None]
+    if failed:
+        raise SystemExit(f"error: {len(failed)} experiment(s) failed ({', '.join(failed)}); see the log, fix, rerun to resume")
     plots = plot_steps(results, mode, args.out)
     claim_rows = claims(results, mode, {})
     notes = args.notes.read_text() if args.notes else ""

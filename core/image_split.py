@@ -7,7 +7,9 @@ choice). The rest, the pool, is shared out per step:
   image that contains at least one pixel of a class labelled in task t (void does not count);
 - hierarchical settings: the pool is cut into disjoint random subsets, ``BASE_SHARE`` for the base
   task and equal shares for the increments, so no image is seen under two labelings. (The TOPICS
-  reference cuts by sorted file order, i.e. by city; we draw at random with a fixed seed.)
+  reference cuts by sorted file order, i.e. by city; we draw at random with a fixed seed.) When a
+  share holds no image of a class its task labels (rare classes in small datasets), one image that
+  has it moves in from another share that keeps all its own classes without it.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ def step_images(protocol: Protocol, steps: tuple[ProtocolStep, ...], presence: n
                 seed: int = 0) -> list[np.ndarray]:
     """Per step, the sorted pool indices it trains on. ``presence``: (N, 256) bool id-in-image."""
     if protocol.setting is Setting.HIERARCHICAL:
-        return _disjoint_shares(len(steps), pool, seed)
+        return _cover_classes(steps, _disjoint_shares(len(steps), pool, seed), presence, seed)
     subsets = []
     for step in steps:
         task_ids = [i for i in range(256) if step.train_lut[i] in set(step.labelled) - {0}]
@@ -44,6 +46,43 @@ def _disjoint_shares(num_steps: int, pool: np.ndarray, seed: int) -> list[np.nda
     base = int(round(BASE_SHARE * len(order)))
     rest = np.array_split(order[base:], num_steps - 1)
     return [np.sort(order[:base])] + [np.sort(part) for part in rest]
+
+
+def _class_ids(step: ProtocolStep) -> list[list[int]]:
+    """Per foreground class the task labels, the dataset ids that train as that class."""
+    ids = [[i for i in range(256) if step.train_lut[i] == channel] for channel in step.labelled if channel != 0]
+    return [group for group in ids if group]
+
+
+def _cover_classes(steps: tuple[ProtocolStep, ...], shares: list[np.ndarray], presence: np.ndarray,
+                   seed: int) -> list[np.ndarray]:
+    """Move single images between disjoint shares so each share holds every class its task labels,
+    where the pool allows; donors keep their own classes. Deterministic for a seed."""
+    rng = np.random.default_rng([seed, 0xC0DE])
+    shares = [list(share) for share in shares]
+    needs = [_class_ids(step) for step in steps]
+
+    def covered(images: list[int], ids: list[int]) -> bool:
+        return bool(images) and bool(presence[images][:, ids].any())
+
+    for taker, groups in enumerate(needs):
+        for ids in groups:
+            if covered(shares[taker], ids):
+                continue
+            for donor in rng.permutation(len(shares)):
+                if donor == taker:
+                    continue
+                holders = [i for i in shares[donor] if presence[i, ids].any()]
+                for image in rng.permutation(holders) if holders else ():
+                    rest = [i for i in shares[donor] if i != image]
+                    if all(covered(rest, g) for g in needs[donor] if covered(shares[donor], g)):
+                        shares[donor] = rest
+                        shares[taker].append(int(image))
+                        break
+                else:
+                    continue
+                break
+    return [np.sort(np.asarray(share, dtype=np.int64)) for share in shares]
 
 
 def check_step_coverage(steps: tuple[ProtocolStep, ...], subsets: list[np.ndarray], presence: np.ndarray, where: str) -> None:

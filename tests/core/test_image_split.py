@@ -51,3 +51,17 @@ def test_a_step_whose_class_is_missing_is_refused_naming_the_class():
     subsets = step_images(protocol, steps, presence, np.arange(4))
     with pytest.raises(DataError, match="step 5 contains class 'bicycle'"):
         check_step_coverage(steps, subsets, presence, "data/")
+
+
+def test_a_hierarchical_share_missing_a_class_borrows_one_image_that_has_it():
+    protocol = load_protocol("7-18h", "cityscapes")
+    steps = plan_protocol(protocol, load_taxonomy("h6", "cityscapes"))
+    everything = {i for i in range(256) if steps[1].train_lut[i] not in (0, 255)} | {7}
+    rows = [{7}] * 98 + [everything, everything]  # only images 98 and 99 hold the rarer classes
+    moved = 0
+    for seed in range(8):
+        subsets = step_images(protocol, steps, presence_matrix(rows), np.arange(100), seed=seed)
+        assert all({98, 99} & set(share.tolist()) for share in subsets), "each share keeps one of the two"
+        assert sorted(np.concatenate(subsets).tolist()) == list(range(100)), "shares stay disjoint and complete"
+        moved += len(subsets[0]) != 50
+    assert moved, "in some seeds the random cut put both images in one share and one had to move"
