@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import time
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +28,7 @@ from topics.export.exporter import build_onnx
 from topics.export.fold import GraphBuilder, decision, hyperbolic_head
 from topics.protocol import Protocol, Setting, plan_protocol
 from topics.taxonomy import Taxonomy, TaxonomyNode, load_taxonomy
+from topics.timing import interleaved_times
 from topics.trainer.config import ModelConfig
 from topics.trainer.model import SegmentationNet
 
@@ -90,16 +90,7 @@ def session(model: bytes | str, threads: int) -> ort.InferenceSession:
     return ort.InferenceSession(model, options, providers=["CPUExecutionProvider"])
 
 
-def interleaved(calls: dict, rounds: int, runs: int) -> dict[str, float]:
-    for call in calls.values():
-        call(); call()
-    times: dict[str, list[float]] = {name: [] for name in calls}
-    for _ in range(rounds):
-        for name, call in calls.items():
-            start = time.perf_counter()
-            for _ in range(runs):
-                call()
-            times[name].append((time.perf_counter() - start) / runs * 1000)
+def medians(times: dict[str, list[float]]) -> dict[str, float]:
     return {name: statistics.median(values) for name, values in times.items()}
 
 
@@ -129,8 +120,8 @@ def main() -> None:
         e2e[name] = lambda s=full: s.run(["labels"], {"image": image})
         head[name] = lambda s=only: s.run(["labels"], {"embedding": embedding, "image": image})
         info[name] = {"depth": tree.max_depth, "nodes": len(tree), "classes": len(step.candidates)}
-    end_to_end = interleaved(e2e, args.rounds, args.runs)
-    head_only = interleaved(head, args.rounds, args.runs)
+    end_to_end = medians(interleaved_times(e2e, args.rounds, args.runs))
+    head_only = medians(interleaved_times(head, args.rounds, args.runs))
     rows = {name: {**info[name], "end_to_end_ms": end_to_end[name], "head_ms": head_only[name],
                    "end_to_end_vs_h2": end_to_end[name] / end_to_end["h2"], "head_vs_h2": head_only[name] / head_only["h2"]} for name in trees}
     print(f"{'tree':14s}{'depth':>6}{'nodes':>7}{'classes':>8}{'e2e ms':>9}{'÷H2':>7}{'head ms':>9}{'÷H2':>7}")

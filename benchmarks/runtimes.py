@@ -20,7 +20,6 @@ import argparse
 import json
 import statistics
 import tempfile
-import time
 from pathlib import Path
 
 import cv2
@@ -34,6 +33,7 @@ from topics.export.decode_plan import plan_decode
 from topics.export.exporter import ExportConfig, export_checkpoint
 from topics.export.quantize import quantize_model
 from topics.export.reference import ReferencePipeline
+from topics.timing import interleaved_times
 from topics.trainer.checkpoint import load_checkpoint
 from topics.trainer.run import model_from_checkpoint, step_from_checkpoint
 
@@ -65,20 +65,6 @@ def model_flops(pipeline: ReferencePipeline, image: torch.Tensor) -> float:
     with FlopCounterMode(display=False) as counter:
         pipeline(image)
     return float(counter.get_total_flops())
-
-
-def interleaved(calls: dict, rounds: int, runs: int) -> dict[str, list[float]]:
-    for call in calls.values():
-        for _ in range(2):
-            call()
-    times: dict[str, list[float]] = {name: [] for name in calls}
-    for _ in range(rounds):
-        for name, call in calls.items():
-            start = time.perf_counter()
-            for _ in range(runs):
-                call()
-            times[name].append((time.perf_counter() - start) / runs * 1000)
-    return times
 
 
 def main() -> None:
@@ -118,7 +104,7 @@ def main() -> None:
 
         calls = {"onnxruntime_fp32": lambda: fp32.run(["labels"], {"image": image}), "pytorch_eager": eager, "opencv_dnn": opencv,
                  "onnxruntime_int8": lambda: int8.run(["labels"], {"image": image}), "conv3x3_microbenchmark": lambda: conv.run(None, conv_feed)}
-        times = interleaved(calls, args.rounds, args.runs)
+        times = interleaved_times(calls, args.rounds, args.runs)
         flops = model_flops(pipeline, torch_image)
     medians = {name: statistics.median(values) for name, values in times.items()}
     peak = conv_flops / (medians["conv3x3_microbenchmark"] / 1000)

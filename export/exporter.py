@@ -8,7 +8,6 @@ and write the file atomically only when the gate passes.
 
 from __future__ import annotations
 
-import logging
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -30,8 +29,6 @@ from topics.trainer.checkpoint import load_checkpoint
 from topics.trainer.heads import HyperbolicHead
 from topics.trainer.model import SegmentationNet
 from topics.trainer.run import model_from_checkpoint, step_from_checkpoint
-
-log = logging.getLogger(__name__)
 
 MAX_IR_VERSION = 10
 """onnxruntime reads IR versions up to its own maximum; 10 is safe for every supported release."""
@@ -160,5 +157,4 @@ def export_checkpoint(checkpoint: Path, out: Path, config: ExportConfig, data: P
     attach_metadata(proto, make_metadata(record, space, plan, config, report))
     with atomic_path(out) as tmp:
         onnx.save_model(proto, str(tmp), save_as_external_data=False)
-    log.info("wrote %s (%s)", out, report.summary())
     return proto, report

@@ -11,7 +11,6 @@ from __future__ import annotations
 import logging
 import statistics
 import tempfile
-import time
 import warnings
 from pathlib import Path
 
@@ -28,6 +27,7 @@ from topics.files import atomic_path
 from topics.images import read_image, read_label
 from topics.metrics import confusion_matrix, iou_per_class
 from topics.onnx_metadata import ModelMetadata
+from topics.timing import interleaved_times
 
 log = logging.getLogger(__name__)
 
@@ -122,17 +122,8 @@ def _copy_metadata(source: onnx.ModelProto, target: onnx.ModelProto, quantizatio
 def median_latency(sessions: dict[str, ort.InferenceSession], image: np.ndarray, rounds: int = 5, runs: int = 5) -> dict[str, float]:
     """Median milliseconds per run, the sessions interleaved round by round after a warm-up."""
     feed = {"image": image[None]}
-    for session in sessions.values():
-        for _ in range(2):
-            session.run(["labels"], feed)
-    times: dict[str, list[float]] = {name: [] for name in sessions}
-    for _ in range(rounds):
-        for name, session in sessions.items():
-            start = time.perf_counter()
-            for _ in range(runs):
-                session.run(["labels"], feed)
-            times[name].append((time.perf_counter() - start) / runs * 1000)
-    return {name: statistics.median(values) for name, values in times.items()}
+    calls = {name: (lambda s=session: s.run(["labels"], feed)) for name, session in sessions.items()}
+    return {name: statistics.median(values) for name, values in interleaved_times(calls, rounds, runs).items()}
 
 
 def model_miou(session: ort.InferenceSession, metadata: ModelMetadata, data: Path, size: tuple[int, int]) -> float:
