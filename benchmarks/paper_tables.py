@@ -300,7 +300,8 @@ def write_report(out: Path, mode: Mode, results: dict, args, plots: list[str], c
         "# TOPICS paper tables on the synthetic benchmark",
         "",
         f"Command: `{' '.join(sys.argv)}`  ",
-        f"Mode: {'quick' if args.quick else 'full'}; {args.jobs} experiment(s) side by side; data: {mode.train} train + {mode.val} val synthetic images at 256x512 (seed 0); "
+        f"Mode: {'quick' if args.quick else 'full'}{'' if mode == (QUICK if args.quick else FULL) else ' (resized by command-line overrides)'}; "
+        f"{args.jobs} experiment(s) side by side; data: {mode.train} train + {mode.val} val synthetic images at 256x512 (seed 0); "
         f"epochs: base {mode.epochs_base}, incremental {mode.epochs_incremental}; seeds: {', '.join(map(str, mode.seeds))}.  ",
         f"Machine: {os.cpu_count()} CPUs, {platform_line()}; mIoU (%) on the val split after the last step (mean ± std over seeds).",
         "",
