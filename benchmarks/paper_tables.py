@@ -1,7 +1,7 @@
 """Regenerate the paper's tables on the synthetic benchmark: methods x protocols, ablations,
 per-step plots and a report on the paper's claims. One command; every run resumes.
 
-    .venv/bin/python benchmarks/paper_tables.py --out runs/paper --quick     # about 20 minutes
+    .venv/bin/python benchmarks/paper_tables.py --out runs/paper --quick     # about 7 minutes
     .venv/bin/python benchmarks/paper_tables.py --out runs/paper             # hours; rerun to resume
 
 Every experiment is one ``topics-train`` run folder under OUT/runs/; an interrupted command reruns
@@ -337,7 +337,7 @@ def platform_line() -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, required=True)
-    parser.add_argument("--quick", action="store_true", help="a small version (about 20 minutes)")
+    parser.add_argument("--quick", action="store_true", help="a small version (about 7 minutes on 2 cores)")
     parser.add_argument("--data", type=Path, help="an existing synthetic dataset (default: generated under OUT)")
     parser.add_argument("--notes", type=Path, help="Markdown notes on the claims to include in the report")
     parser.add_argument("--jobs", type=int, default=1, help="experiments run side by side; CPU threads are split among them")
