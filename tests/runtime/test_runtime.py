@@ -24,6 +24,8 @@ def mixed_folder(tmp_path):
     cv2.imwrite(str(folder / "wide.jpg"), rng.integers(0, 255, (50, 170, 3), dtype=np.uint8))
     cv2.imwrite(str(folder / "gray.png"), rng.integers(0, 255, (40, 60), dtype=np.uint8))
     cv2.imwrite(str(folder / "alpha.png"), rng.integers(0, 255, (45, 90, 4), dtype=np.uint8))
+    cv2.imwrite(str(folder / "deep.png"), rng.integers(0, 65535, (30, 40, 3), dtype=np.uint16))
+    cv2.imwrite(str(folder / "dot.png"), rng.integers(0, 255, (1, 1, 3), dtype=np.uint8))
     (folder / "broken.png").write_bytes((folder / "street.png").read_bytes()[:200])
     (folder / "notes.txt").write_text("not an image")
     return folder
@@ -33,9 +35,9 @@ def test_mixed_folder_segments_the_images_and_lists_what_it_skipped(tiny_onnx, m
     out = tmp_path / "out"
     code, stdout, err = run_cli(infer_app, [str(mixed_folder), "--model", str(tiny_onnx), "--out", str(out)])
     assert code == 2, "skipped files make the exit code say so"
-    assert "2 of 6 files could not be read" in err
+    assert "2 of 8 files could not be read" in err
     summary = json.loads((out / "summary.json").read_text())
-    assert sorted(r["file"] for r in summary["images"]) == ["alpha.png", "gray.png", "street.png", "wide.jpg"]
+    assert sorted(r["file"] for r in summary["images"]) == ["alpha.png", "deep.png", "dot.png", "gray.png", "street.png", "wide.jpg"]
     assert sorted(s["file"] for s in summary["skipped"]) == ["broken.png", "notes.txt"]
     for record in summary["images"]:
         assert set(record) == {"file", "outputs", "size", "latency_ms", "classes", "mean_confidence", "fallback_share"}
@@ -47,7 +49,8 @@ def test_mixed_folder_segments_the_images_and_lists_what_it_skipped(tiny_onnx, m
         assert cv2.imread(str(out / record["outputs"]["overlay"])).shape[:2] == labels.shape
     wide = next(r for r in summary["images"] if r["file"] == "wide.jpg")
     assert wide["size"] == [50, 170]
-    assert set(summary["latency_ms"]) >= {"p50", "p90", "p99", "count"} and summary["latency_ms"]["count"] == 4
+    assert next(r for r in summary["images"] if r["file"] == "dot.png")["size"] == [1, 1], "a 1x1 image is scaled up and back"
+    assert set(summary["latency_ms"]) >= {"p50", "p90", "p99", "count"} and summary["latency_ms"]["count"] == 6
 
 
 def test_output_names_cannot_escape_the_output_folder(tiny_onnx, tmp_path, run_cli):
