@@ -48,10 +48,10 @@ def _disjoint_shares(num_steps: int, pool: np.ndarray, seed: int) -> list[np.nda
     return [np.sort(order[:base])] + [np.sort(part) for part in rest]
 
 
-def _class_ids(step: ProtocolStep) -> list[list[int]]:
-    """Per foreground class the task labels, the dataset ids that train as that class."""
-    ids = [[i for i in range(256) if step.train_lut[i] == channel] for channel in step.labelled if channel != 0]
-    return [group for group in ids if group]
+def _class_ids(step: ProtocolStep) -> dict[int, list[int]]:
+    """Per foreground class the task labels (channel), the dataset ids that train as that class."""
+    ids = {channel: [i for i in range(256) if step.train_lut[i] == channel] for channel in step.labelled if channel != 0}
+    return {channel: group for channel, group in ids.items() if group}
 
 
 def _cover_classes(steps: tuple[ProtocolStep, ...], shares: list[np.ndarray], presence: np.ndarray,
@@ -60,38 +60,34 @@ def _cover_classes(steps: tuple[ProtocolStep, ...], shares: list[np.ndarray], pr
     where the pool allows; donors keep their own classes. Deterministic for a seed."""
     rng = np.random.default_rng([seed, 0xC0DE])
     shares = [list(share) for share in shares]
-    needs = [_class_ids(step) for step in steps]
+    needs = [list(_class_ids(step).values()) for step in steps]
 
     def covered(images: list[int], ids: list[int]) -> bool:
         return bool(images) and bool(presence[images][:, ids].any())
 
+    def borrow(taker: int, ids: list[int]) -> None:
+        for donor in rng.permutation(len(shares)):
+            if donor == taker:
+                continue
+            holders = [i for i in shares[donor] if presence[i, ids].any()]
+            for image in rng.permutation(holders) if holders else ():
+                rest = [i for i in shares[donor] if i != image]
+                if all(covered(rest, g) for g in needs[donor] if covered(shares[donor], g)):
+                    shares[donor] = rest
+                    shares[taker].append(int(image))
+                    return
+
     for taker, groups in enumerate(needs):
         for ids in groups:
-            if covered(shares[taker], ids):
-                continue
-            for donor in rng.permutation(len(shares)):
-                if donor == taker:
-                    continue
-                holders = [i for i in shares[donor] if presence[i, ids].any()]
-                for image in rng.permutation(holders) if holders else ():
-                    rest = [i for i in shares[donor] if i != image]
-                    if all(covered(rest, g) for g in needs[donor] if covered(shares[donor], g)):
-                        shares[donor] = rest
-                        shares[taker].append(int(image))
-                        break
-                else:
-                    continue
-                break
+            if not covered(shares[taker], ids):
+                borrow(taker, ids)
     return [np.sort(np.asarray(share, dtype=np.int64)) for share in shares]
 
 
 def check_step_coverage(steps: tuple[ProtocolStep, ...], subsets: list[np.ndarray], presence: np.ndarray, where: str) -> None:
     """Every class a task labels must appear in at least one of that step's training images."""
     for step, subset in zip(steps, subsets):
-        for channel in step.labelled:
-            ids = [i for i in range(256) if step.train_lut[i] == channel]
-            if channel == 0 or not ids:
-                continue
+        for channel, ids in _class_ids(step).items():
             if not presence[subset][:, ids].any():
                 raise DataError(
                     f"{where}: no training image of step {step.step} contains class {step.names[channel]!r} "
