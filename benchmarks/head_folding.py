@@ -108,6 +108,8 @@ def main() -> None:
             times = {"folded": [], "per_class": [], "broadcast": []}
             for variant in times:
                 globals()[variant](f, p, a)
+            # No settle pause (unlike topics.timing): a pause lets torch's threads sleep and the
+            # wake-up then dominates a 1 ms kernel (measured: folded head 1.25 -> 2.15 ms at 36 classes).
             for _ in range(args.rounds):
                 for variant in times:
                     start = time.perf_counter()
