@@ -112,13 +112,30 @@ def ablations(mode: Mode) -> dict[str, list[tuple[str, Experiment]]]:
     return {title: rows for title, rows in tables.items() if rows}
 
 
+BOUNDS = ("joint", "joint-flat")
+"""The two upper bounds: joint training with the TOPICS head and loss, and with a flat softmax head;
+both train as many iterations as the whole incremental run."""
+
+
+def bound_experiment(name: str, protocol: str, seed: int) -> Experiment:
+    if name == "joint-flat":
+        return Experiment(f"{name}_{protocol}_s{seed}", protocol, "joint", seed, ("--head", "euclidean"),
+                          {"method_options": {"hierarchical": False}})
+    return Experiment(f"{name}_{protocol}_s{seed}", protocol, "joint", seed)
+
+
 def main_experiments(mode: Mode) -> list[Experiment]:
     runs = []  # seed-major, so an interrupted run already holds one complete seed
     for seed in mode.seeds:
         for protocol in mode.protocols:
-            for method in (*mode.methods, "joint"):
-                runs.append(Experiment(f"{method}_{protocol}_s{seed}", protocol, method, seed))
+            runs += [Experiment(f"{method}_{protocol}_s{seed}", protocol, method, seed) for method in mode.methods]
+            runs += [bound_experiment(name, protocol, seed) for name in BOUNDS]
     return runs
+
+
+def stronger_bound(results: dict, protocol: str, mode: Mode) -> str:
+    """The joint variant with the higher mean all-class mIoU on ``protocol``: the upper bound."""
+    return max(BOUNDS, key=lambda name: mean_of(results, f"{name}_{protocol}", mode) or -1.0)
 
 
 def toml_value(value) -> str:
@@ -193,13 +210,16 @@ def fmt(values: list[float | None]) -> str:
 def main_table(results: dict, mode: Mode) -> str:
     head = "| method | " + " | ".join(f"{p}: {GROUP_NAMES[p][0]} | {GROUP_NAMES[p][1]} | all" for p in mode.protocols) + " |"
     rows = [head, "|" + "---|" * (1 + 3 * len(mode.protocols))]
-    for method in (*mode.methods, "joint"):
+    labels = {"joint": "joint (TOPICS head)", "joint-flat": "joint (flat softmax head)"}
+    for method in (*mode.methods, *BOUNDS):
         cells = []
         for protocol in mode.protocols:
             runs = [results[f"{method}_{protocol}_s{s}"] for s in mode.seeds]
             for key in ("miou_base", "miou_novel", "miou_all"):
                 cells.append(fmt([final(r)[key] for r in runs]))
-        rows.append(f"| {method} | " + " | ".join(cells) + " |")
+        rows.append(f"| {labels.get(method, method)} | " + " | ".join(cells) + " |")
+    bound_cells = [cell for p in mode.protocols for cell in (labels[stronger_bound(results, p, mode)], "", "")]
+    rows.append("| upper bound (the stronger joint) | " + " | ".join(bound_cells) + " |")
     return "\n".join(rows)
 
 
@@ -270,6 +290,14 @@ def claims(results: dict, mode: Mode, tables: dict) -> list[dict]:
         best = max(scores, key=lambda m: -1 if scores[m] is None else scores[m])
         out.append({"claim": f"TOPICS has the best all-class mIoU on {protocol}", "held": best == "topics",
                     "numbers": {m: round(v, 2) for m, v in scores.items() if v is not None}})
+    for protocol in mode.protocols:
+        bound = stronger_bound(results, protocol, mode)
+        ceiling = mean_of(results, f"{bound}_{protocol}", mode)
+        incremental = {m: mean_of(results, f"{m}_{protocol}", mode) for m in mode.methods}
+        out.append({"claim": f"the upper bound ({bound}) is at least as strong as every incremental method on {protocol}",
+                    "held": ceiling is not None and all(v is None or v <= ceiling for v in incremental.values()),
+                    "numbers": {bound: None if ceiling is None else round(ceiling, 2),
+                                **{m: round(v, 2) for m, v in incremental.items() if v is not None}}})
     ft = [results[f"finetune_{p}_s{s}"] for p in mode.protocols for s in mode.seeds]
     degr = [final(r).get("relative_degradation") for r in ft if final(r).get("relative_degradation") is not None]
     out.append({"claim": "Euclidean fine-tuning without pseudo-labels collapses the base classes (relative degradation > 50 %)",

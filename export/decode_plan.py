@@ -4,13 +4,16 @@ reference (so both compute the same thing, one with standard ONNX ops, one with 
 For logits z (C channels) at the output stride:
 
 - candidate scores S = Decode · [log σ(z); log σ(−z)]   (N candidates; see ProtocolStep.decode_matrix)
+  under the path-product rule, or S = Decode[:, :C] · z, the path sums of logits, under path-sum
+  (``topics.trainer.decision``)
 - node path log-probabilities L = Path · log σ(z)        (C nodes; Path[v, a] = 1 when a ∈ A(v))
 - per candidate c, K_c = #{a ∈ A(c) : L_a ≥ log τ} = OnPath · [L ≥ log τ], the number of qualifying
   nodes on its path; path probabilities never grow with depth, so those are the first K_c ones.
 
 Then S is upsampled bilinearly and K by nearest neighbour to the input size; per pixel the label is
-c* = argmax S, the confidence exp(max S), and the hierarchy node anc_{K_c*}(c*) (−1 when even the
+c* = argmax S, the confidence exp(max S) (σ(max S) under path-sum), and the hierarchy node anc_{K_c*}(c*) (−1 when even the
 top-level node of the path is below τ): an uncertain leaf falls back to its deepest sure ancestor.
+The hierarchy always uses the path products, the probabilities that decrease along a path.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from topics.protocol import ProtocolStep
+from topics.trainer.decision import DecisionRule
 
 
 @dataclass(frozen=True)
@@ -33,6 +37,7 @@ class DecodePlan:
     node_of: np.ndarray
     max_depth: int
     threshold: float
+    rule: DecisionRule = DecisionRule.PATH_PRODUCT
 
     @property
     def num_candidates(self) -> int:
@@ -43,8 +48,14 @@ class DecodePlan:
         return self.path.shape[0]
 
 
-def plan_decode(step: ProtocolStep, threshold: float) -> DecodePlan:
-    """The tables of ``step``'s decision with hierarchy threshold ``threshold`` (0 < τ < 1)."""
+    @property
+    def path_sum_decode(self) -> np.ndarray:
+        """(N, C): the candidates' ancestor rows, the path-sum rule's weights."""
+        return np.ascontiguousarray(self.decode[:, : self.num_channels])
+
+
+def plan_decode(step: ProtocolStep, threshold: float, rule: DecisionRule = DecisionRule.PATH_PRODUCT) -> DecodePlan:
+    """The tables of ``step``'s decision under ``rule`` with hierarchy threshold ``threshold`` (0 < τ < 1)."""
     ancestors = step.ancestor_matrix
     depth = ancestors.sum(axis=1)
     max_depth = int(depth.max())
@@ -59,4 +70,5 @@ def plan_decode(step: ProtocolStep, threshold: float) -> DecodePlan:
         node_of=node_of,
         max_depth=max_depth,
         threshold=float(threshold),
+        rule=DecisionRule(rule),
     )

@@ -26,6 +26,7 @@ from topics.files import atomic_path, remove_stale_temporaries
 from topics.onnx_metadata import ClassEntry, ModelMetadata, NodeEntry
 from topics.protocol import ProtocolStep
 from topics.trainer.checkpoint import load_checkpoint
+from topics.trainer.decision import DecisionRule
 from topics.trainer.heads import HyperbolicHead
 from topics.trainer.model import SegmentationNet
 from topics.trainer.run import model_from_checkpoint, step_from_checkpoint
@@ -78,7 +79,8 @@ def build_onnx(model: SegmentationNet, space: ProtocolStep, plan: DecodePlan, st
     g = GraphBuilder("head")
     head = model.head
     if isinstance(head, HyperbolicHead):
-        logits = hyperbolic_head(g, "embedding", head.offsets.detach().numpy(), head.normals.detach().numpy(), head.curvature, head.clip_radius)
+        logits = hyperbolic_head(g, "embedding", head.offsets.detach().numpy(), head.normals.detach().numpy(), head.curvature,
+                                 head.radius_limit, head.feature_scale().item(), head.logit_scale().item())
     else:
         logits = euclidean_head(g, "embedding", head.weight.detach().numpy(), head.bias.detach().numpy())
     hierarchy, output = GraphBuilder("hierarchy"), GraphBuilder("output")
@@ -123,7 +125,9 @@ def make_metadata(record: dict, space: ProtocolStep, plan: DecodePlan, config: E
         "input": "image", "layout": "NHWC", "dtype": "uint8", "channels": "RGB", "scale": 255.0,
         "mean": [float(v) for v in IMAGENET_MEAN], "std": [float(v) for v in IMAGENET_STD],
         "static_size": list(config.static_size) if config.static_size else None,
-        "outputs": {"labels": "index into classes", "confidence": "path probability of the label",
+        "decision": plan.rule.value,
+        "outputs": {"labels": "index into classes",
+                    "confidence": "σ of the label's path sum of logits" if plan.rule is DecisionRule.PATH_SUM else "path probability of the label",
                     "hierarchy": "index into nodes of the deepest node with path probability >= hierarchy_threshold, or -1"},
     }
     return ModelMetadata(
@@ -150,7 +154,7 @@ def export_checkpoint(checkpoint: Path, out: Path, config: ExportConfig, data: P
     if not method.exportable:
         raise ExportError(f"{checkpoint}: method {method.name!r} decides in a way topics-export cannot fold (see its docstring)")
     model = model_from_checkpoint(record).eval()
-    plan = plan_decode(space, config.hierarchy_threshold)
+    plan = plan_decode(space, config.hierarchy_threshold, method.decision_rule)
     proto = build_onnx(model, space, plan, config.static_size)
     images = parity_images(data, run_config.dataset, config.parity_images, config.static_size)
     report = check_parity(proto, model, plan, images, config.min_agreement, config.max_logprob_diff)

@@ -1,15 +1,19 @@
 """The classifier head and the decision, folded into plain ONNX ops appended to the body's graph.
 
-Hyperbolic head (see ``topics.trainer.poincare``): with the per-class constants precomputed in
-float64, W_k = B_k·â_k + 2c·π_k·p_k, π_k = ⟨p_k, â_k⟩, B_k = 1 − c‖p_k‖², the logits are
+Hyperbolic head (see ``topics.trainer.poincare`` and ``HyperbolicHead``): with the per-class
+constants precomputed in float64, a_k = B_k·r_k (the transported normal), W_k = B_k·â_k +
+2c·π_k·p_k, π_k = ⟨p_k, â_k⟩, B_k = 1 − c‖p_k‖², feature scale e, logit scale L and norm limit R
+(the ball projection, or a smaller clipping radius), the logits are
 
-    n = ‖f‖, f' = f·min(1, r/n), n' = min(n, r), t = tanh(√c n'), x = f'·t/(√c n'), c s = t²,
-    ζ = (2‖a‖/√c) · asinh( 2√c (Conv1x1(x, W) − π(1 + c s)) / ((1 − c s)·B) ),
+    n = ‖f‖, f' = f·min(1, (R/e)/n), n' = min(n, R/e), z = (√c·e)·n', t = tanh(z), x' = f'·t/z,
+    c s = t², ζ = (2L‖a‖/√c) · asinh( 2√c (Conv1x1(x', e·W) − π(1 + c s)) / ((1 − c s)·B) ),
 
-one 1×1 convolution plus elementwise ops. The Euclidean head is one 1×1 convolution with bias.
+one 1×1 convolution plus elementwise ops: x = e·x' is the ball point of u = e·f, and both scales
+live in constants (R/e, √c·e, e·W, 2L‖a‖/√c), so they add no op. The Euclidean head is one 1×1 convolution with bias.
 The decision (``decode_plan``) adds log σ(z) = Min(z, 0) − Softplus(−|z|) (onnxruntime's Sigmoid
 underflows to 0, so Log(Sigmoid) would give −inf), two 1×1 convolutions with fixed 0/1 weights
-(candidates, node paths), the hierarchy count, a Resize to the input size and ArgMax. Only
+(candidates — on the log-sigmoids, or on the raw logits for the path-sum rule — and node paths),
+the hierarchy count, a Resize to the input size and ArgMax. Only
 standard-domain ops are used: no Einsum, no loops over classes.
 """
 
@@ -22,12 +26,13 @@ import onnx
 from onnx import TensorProto, helper, numpy_helper
 
 from topics.export.decode_plan import DecodePlan
+from topics.trainer.decision import DecisionRule
 
 EPS = 1e-12
 """Norm floor of the folded head (matches poincare.NORM_FLOOR's role in float32)."""
 
 SCORES = "output/scores"
-"""Internal tensor (B, N, H, W): candidate log-probabilities at input size (parity checks read it)."""
+"""Internal tensor (B, N, H, W): candidate scores at input size (parity checks read it)."""
 
 
 class GraphBuilder:
@@ -58,12 +63,14 @@ class GraphBuilder:
 
 
 def hyperbolic_constants(offsets: np.ndarray, normals: np.ndarray, c: float) -> dict[str, np.ndarray]:
-    """W (K, D), π (K,), B (K,), ‖a‖ (K,) computed in float64 from offsets p and normals a (K, D)."""
-    p, a = offsets.astype(np.float64), normals.astype(np.float64)
+    """W (K, D), π (K,), B (K,), ‖a‖ (K,) computed in float64 from offsets p and learned normals r
+    (K, D), the normal transported to the offset: a = (1 − c‖p‖²)·r."""
+    p, r = offsets.astype(np.float64), normals.astype(np.float64)
+    b = 1.0 - c * (p * p).sum(axis=1)
+    a = b[:, None] * r
     a_norm = np.maximum(np.linalg.norm(a, axis=1), 1e-15)
     a_hat = a / a_norm[:, None]
     pi = (p * a_hat).sum(axis=1)
-    b = 1.0 - c * (p * p).sum(axis=1)
     w = b[:, None] * a_hat + 2.0 * c * pi[:, None] * p
     return {"W": w, "pi": pi, "B": np.maximum(b, 1e-15), "a_norm": a_norm}
 
@@ -73,24 +80,25 @@ def _col(values: np.ndarray) -> np.ndarray:
     return np.asarray(values, dtype=np.float32).reshape(1, -1, 1, 1)
 
 
-def hyperbolic_head(g: GraphBuilder, f: str, offsets: np.ndarray, normals: np.ndarray, c: float, radius: float) -> str:
-    """Append the folded Poincaré MLR; returns the logits (B, K, h, w)."""
+def hyperbolic_head(g: GraphBuilder, f: str, offsets: np.ndarray, normals: np.ndarray, c: float, radius: float,
+                    feature_scale: float = 1.0, logit_scale: float = 1.0) -> str:
+    """Append the folded Poincaré MLR; returns the logits (B, K, h, w). ``radius`` limits ‖e·f‖."""
     k = hyperbolic_constants(offsets, normals, c)
-    sqrt_c = math.sqrt(c)
+    sqrt_c, e = math.sqrt(c), float(feature_scale)
     norm = g.op("ReduceL2", [f, g.const("axes", np.array([1], np.int64))], keepdims=1)
     one = g.const("one", np.array(1.0, np.float32))
     safe = g.op("Max", [norm, g.const("eps", np.array(EPS, np.float32))])
-    scale = g.op("Min", [g.op("Div", [g.const("radius", np.array(radius, np.float32)), safe]), one])
+    scale = g.op("Min", [g.op("Div", [g.const("radius", np.array(radius / e, np.float32)), safe]), one])
     clipped = g.op("Mul", [f, scale])
-    z = g.op("Mul", [g.op("Mul", [safe, scale]), g.const("sqrt_c", np.array(sqrt_c, np.float32))])
+    z = g.op("Mul", [g.op("Mul", [safe, scale]), g.const("sqrt_c", np.array(sqrt_c * e, np.float32))])
     t = g.op("Tanh", [z])
     x = g.op("Mul", [clipped, g.op("Div", [t, z])])
     cs = g.op("Mul", [t, t])
-    y = g.op("Conv", [x, g.const("W", k["W"].astype(np.float32)[:, :, None, None])])
+    y = g.op("Conv", [x, g.const("W", (e * k["W"]).astype(np.float32)[:, :, None, None])])
     numerator = g.op("Sub", [y, g.op("Mul", [g.const("pi", _col(k["pi"])), g.op("Add", [cs, one])])])
     denominator = g.op("Mul", [g.op("Sub", [one, cs]), g.const("B", _col(k["B"]))])
     argument = g.op("Div", [g.op("Mul", [numerator, g.const("two_sqrt_c", np.array(2 * sqrt_c, np.float32))]), denominator])
-    return g.op("Mul", [g.op("Asinh", [argument]), g.const("scale", _col(2 * k["a_norm"] / sqrt_c))])
+    return g.op("Mul", [g.op("Asinh", [argument]), g.const("scale", _col(2 * float(logit_scale) * k["a_norm"] / sqrt_c))])
 
 
 def euclidean_head(g: GraphBuilder, f: str, weight: np.ndarray, bias: np.ndarray) -> str:
@@ -115,8 +123,11 @@ def decision(hier: GraphBuilder, g: GraphBuilder, logits: str, image: str, plan:
     is read from the low-resolution counts at the pixel's nearest cell, one gather per pixel.
     """
     positive, negative = log_sigmoids(hier, logits)
-    both = hier.op("Concat", [positive, negative], axis=1)
-    scores = hier.op("Conv", [both, hier.const("decode", plan.decode[:, :, None, None])])
+    if plan.rule is DecisionRule.PATH_SUM:
+        scores = hier.op("Conv", [logits, hier.const("decode", plan.path_sum_decode[:, :, None, None])])
+    else:
+        both = hier.op("Concat", [positive, negative], axis=1)
+        scores = hier.op("Conv", [both, hier.const("decode", plan.decode[:, :, None, None])])
     path = hier.op("Conv", [positive, hier.const("path", plan.path[:, :, None, None])])
     counts = _qualifying_counts(hier, path, plan)
     size = _output_size(g, scores, image, static_size)
@@ -129,7 +140,8 @@ def decision(hier: GraphBuilder, g: GraphBuilder, logits: str, image: str, plan:
     squeeze = g.const("squeeze_axis", np.array([1], np.int64))
     return {
         "labels": g.op("Squeeze", [labels, squeeze], output="labels"),
-        "confidence": g.op("Squeeze", [g.op("Exp", [best]), squeeze], output="confidence"),
+        "confidence": g.op("Squeeze", [g.op("Sigmoid" if plan.rule is DecisionRule.PATH_SUM else "Exp", [best]), squeeze],
+                           output="confidence"),
         "hierarchy": g.op("Squeeze", [hierarchy, squeeze], output="hierarchy"),
         "scores": full,
     }

@@ -3,7 +3,7 @@ of the ONNX export and the "PyTorch eager" contender of the runtime benchmarks.
 
 Input: (B, H, W, 3) uint8 RGB. Output: ``labels`` (B, H, W) int64 candidate index, ``confidence``
 (B, H, W) float32, ``hierarchy`` (B, H, W) int64 node index or −1, and ``scores`` (B, N, H, W),
-the candidates' log-probabilities at input size. See ``decode_plan`` for the semantics.
+the candidates' scores at input size (log-probabilities, or path sums under path-sum). See ``decode_plan`` for the semantics.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from torch import Tensor, nn
 
 from topics.data.augment import IMAGENET_MEAN, IMAGENET_STD
 from topics.export.decode_plan import DecodePlan
-from topics.trainer.decision import stable_logsigmoid
+from topics.trainer.decision import DecisionRule, stable_logsigmoid
 from topics.trainer.model import SegmentationNet
 
 
@@ -44,6 +44,8 @@ class ReferencePipeline(nn.Module):
         self.register_buffer("path", torch.from_numpy(plan.path))
         self.register_buffer("on_path", torch.from_numpy(plan.on_path))
         self.register_buffer("node_of", torch.from_numpy(plan.node_of.reshape(-1)))
+        self.register_buffer("path_sum", torch.from_numpy(plan.path_sum_decode))
+        self.rule = plan.rule
         self.max_depth = plan.max_depth
         self.log_threshold = math.log(plan.threshold)
 
@@ -51,7 +53,10 @@ class ReferencePipeline(nn.Module):
     def forward(self, image: Tensor) -> dict[str, Tensor]:
         z = self.model(preprocess(image)).logits
         positive, negative = stable_logsigmoid(z), stable_logsigmoid(-z)
-        scores = torch.einsum("nc,bchw->bnhw", self.decode, torch.cat([positive, negative], dim=1))
+        if self.rule is DecisionRule.PATH_SUM:
+            scores = torch.einsum("nc,bchw->bnhw", self.path_sum, z)
+        else:
+            scores = torch.einsum("nc,bchw->bnhw", self.decode, torch.cat([positive, negative], dim=1))
         path = torch.einsum("vc,bchw->bvhw", self.path, positive)
         qualifying = torch.einsum("nv,bvhw->bnhw", self.on_path, (path >= self.log_threshold).float())
         size = image.shape[1:3]
@@ -59,4 +64,5 @@ class ReferencePipeline(nn.Module):
         best, labels = scores.max(dim=1, keepdim=True)
         depth = nearest_cells(qualifying, size).gather(1, labels).long()
         hierarchy = self.node_of[labels * (self.max_depth + 1) + depth]
-        return {"labels": labels[:, 0], "confidence": best[:, 0].exp(), "hierarchy": hierarchy[:, 0], "scores": scores}
+        confidence = torch.sigmoid(best[:, 0]) if self.rule is DecisionRule.PATH_SUM else best[:, 0].exp()
+        return {"labels": labels[:, 0], "confidence": confidence, "hierarchy": hierarchy[:, 0], "scores": scores}

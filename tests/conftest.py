@@ -146,7 +146,7 @@ def tiny_onnx(tiny_run, tiny_synthetic, tmp_path_factory) -> Path:
 def _toml(value) -> str:
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_toml(v) for v in value) + "]"
-    return json.dumps(value) if isinstance(value, str) else repr(value)
+    return json.dumps(value) if isinstance(value, (str, bool)) else repr(value)
 
 
 @pytest.fixture

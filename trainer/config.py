@@ -36,7 +36,8 @@ class ModelConfig:
     embed_dim: int = 64
     head: HeadKind = HeadKind.HYPERBOLIC
     curvature: float = 2.0
-    clip_radius: float = 1.0
+    clip_radius: float | None = None  # Guo et al. feature clipping (an ablation); None: off, as the reference
+    learnable_scales: bool = True  # the reference's learnable feature scale and logit scale
 
     def __post_init__(self) -> None:
         _check("model.width", 4 <= self.width <= 256, self.width, "4..256")
@@ -45,7 +46,8 @@ class ModelConfig:
         _check("model.aspp_rates", all(1 <= r <= 64 for r in self.aspp_rates), self.aspp_rates, "rates in 1..64")
         _check("model.embed_dim", 2 <= self.embed_dim <= 1024, self.embed_dim, "2..1024")
         _check("model.curvature", 1e-3 <= self.curvature <= 100, self.curvature, "0.001..100")
-        _check("model.clip_radius", 0.01 <= self.clip_radius <= 10, self.clip_radius, "0.01..10")
+        if self.clip_radius is not None:
+            _check("model.clip_radius", 0.01 <= self.clip_radius <= 10, self.clip_radius, "0.01..10, or none")
         object.__setattr__(self, "head", HeadKind(self.head))
 
 

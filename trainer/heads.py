@@ -26,20 +26,37 @@ PARENT_INIT_NOISE = 0.1
 """Relative perturbation of a copied normal, so a child can leave its parent's hyperplane."""
 
 
-class HyperbolicHead(nn.Module):
-    """Poincaré MLR: clip (Guo et al.) → exp map at the origin → one hyperplane per class.
+LOGIT_SCALE_INIT = math.log(1 / 0.07)
+"""Initial log logit scale s: logits start multiplied by exp(s) = 1/0.07 ≈ 14.3 (the reference)."""
 
-    ``offsets`` p (K, D) are points on the ball (trained with Riemannian SGD); ``normals`` a (K, D)
-    are Euclidean. Logits ζ_k = 2‖a_k‖·d(x; p_k, a_k), computed in the folded one-matmul form.
+LOGIT_SCALE_MAX = math.log(100.0)
+"""s is clamped to ≤ ln 100 on every forward (the reference, after CLIP/MERU)."""
+
+
+class HyperbolicHead(nn.Module):
+    """Poincaré MLR as the TOPICS reference has it: feature scale → exp map at the origin →
+    projection inside the ball → one hyperplane per class → logit scale.
+
+    u = exp(α)·f with α learnable, initialised to ln D^−½ and clamped to ≤ 0 (MERU); optionally
+    clipped to ‖u‖ ≤ ``clip_radius`` (Guo et al., an ablation; None = off, the reference);
+    x = project(expmap0(u)); ζ_k = exp(s)·2‖a_k‖·d(x; p_k, a_k) with a_k = (1 − c‖p_k‖²)·r_k,
+    s learnable, initialised to ln(1/0.07) and clamped to ≤ ln 100. ``offsets`` p (K, D) are points
+    on the ball (Riemannian SGD); ``normals`` r (K, D) are Euclidean. ``scales=False`` fixes
+    exp(α) = exp(s) = 1 (the head before the reference's scales, an ablation).
     """
 
-    def __init__(self, embed_dim: int, num_classes: int, *, curvature: float, clip_radius: float) -> None:
+    def __init__(self, embed_dim: int, num_classes: int, *, curvature: float, clip_radius: float | None = None,
+                 scales: bool = True) -> None:
         super().__init__()
         self.curvature = curvature
         self.clip_radius = clip_radius
         self.embed_dim = embed_dim
         self.offsets = nn.Parameter(torch.zeros(num_classes, embed_dim))
         self.normals = nn.Parameter(torch.randn(num_classes, embed_dim) * self.normal_std)
+        self.learnable_scales = scales
+        if scales:
+            self.feature_log_scale = nn.Parameter(torch.tensor(-0.5 * math.log(embed_dim)))
+            self.logit_log_scale = nn.Parameter(torch.tensor(LOGIT_SCALE_INIT))
 
     @property
     def normal_std(self) -> float:
@@ -50,12 +67,36 @@ class HyperbolicHead(nn.Module):
     def num_classes(self) -> int:
         return self.offsets.shape[0]
 
+    @property
+    def radius_limit(self) -> float:
+        """Largest norm of the scaled feature u: the projection's, or the clipping radius if smaller."""
+        limit = poincare.projection_radius(self.curvature)
+        return limit if self.clip_radius is None else min(limit, self.clip_radius)
+
+    def feature_scale(self) -> Tensor:
+        """exp(min(α, 0)), a 0-d tensor (1 without learnable scales)."""
+        if not self.learnable_scales:
+            return self.offsets.new_ones(())
+        return self.feature_log_scale.clamp(max=0.0).exp()
+
+    def logit_scale(self) -> Tensor:
+        """exp(min(s, ln 100)), a 0-d tensor (1 without learnable scales)."""
+        if not self.learnable_scales:
+            return self.offsets.new_ones(())
+        return self.logit_log_scale.clamp(max=LOGIT_SCALE_MAX).exp()
+
+    def transported_normals(self) -> Tensor:
+        """a = (1 − c‖p‖²)·r, (K, D)."""
+        return poincare.transported_normals(self.offsets, self.normals, c=self.curvature)
+
     def forward(self, embedding: Tensor) -> Tensor:
-        return poincare.mlr_logits(embedding, self.offsets, self.normals, c=self.curvature, radius=self.clip_radius)
+        u = embedding * self.feature_scale()
+        distances = poincare.mlr_logits(u, self.offsets, self.transported_normals(), c=self.curvature, radius=self.radius_limit)
+        return self.logit_scale() * distances
 
     def radius(self, embedding: Tensor) -> Tensor:
         """(B, 1, h, w) geodesic distance of each pixel's ball point to the origin."""
-        return poincare.dist0_from_features(embedding, c=self.curvature, radius=self.clip_radius)
+        return poincare.dist0_from_features(embedding * self.feature_scale(), c=self.curvature, radius=self.radius_limit)
 
     def ball_parameters(self) -> list[nn.Parameter]:
         return [self.offsets]

@@ -33,7 +33,9 @@ class Hierarchy:
     in level d+1, padded with n_{d+1}; ``inverse``: channel -> row in the level-by-level order;
     ``is_label_ancestor``: (C, C) bool, [v, c] when v ∈ A(c); ``level_targets[d]``: (C,) long, for a
     label channel the position of its level-d ancestor in ``levels[d]``, or −1;
-    ``level_sizes``: (C,) float, the number of nodes on each channel's level.
+    ``level_sizes``: (C,) float, the number of nodes on each channel's level; ``top_ancestor``:
+    (C,) long, each channel's level-1 ancestor (itself on level 1); ``is_internal``: (C,) bool,
+    the channel has children at this step.
     """
 
     num_classes: int
@@ -44,6 +46,8 @@ class Hierarchy:
     is_label_ancestor: Tensor
     level_targets: tuple[Tensor, ...]
     level_sizes: Tensor
+    top_ancestor: Tensor
+    is_internal: Tensor
 
     @classmethod
     def from_parents(cls, parent: np.ndarray) -> Hierarchy:
@@ -76,8 +80,10 @@ class Hierarchy:
             level_targets.append(torch.from_numpy(target.astype(np.int64)))
         inverse = np.empty(num, dtype=np.int64)
         inverse[np.concatenate(levels)] = np.arange(num)
+        top = np.array([np.flatnonzero(ancestors[c] & (depth == 0))[0] for c in range(num)], dtype=np.int64)
         return cls(num, tuple(torch.from_numpy(level) for level in levels), tuple(parent_pos), tuple(children_pad),
-                   torch.from_numpy(inverse), torch.from_numpy(ancestors.T.copy()), tuple(level_targets), torch.from_numpy(sizes))
+                   torch.from_numpy(inverse), torch.from_numpy(ancestors.T.copy()), tuple(level_targets), torch.from_numpy(sizes),
+                   torch.from_numpy(top), torch.from_numpy(np.isin(np.arange(num), parent)))
 
     @classmethod
     def from_step(cls, step: ProtocolStep) -> Hierarchy:
@@ -133,6 +139,16 @@ def descendant_argmax(z: Tensor, h: Hierarchy) -> Tensor:
 def ancestor_min(z: Tensor, h: Hierarchy) -> Tensor:
     """z: (C, N). (C, N) m_v = min over A(v) of z; the gradient goes to the minimising ancestor."""
     return z.gather(0, ancestor_argmin(z, h))
+
+
+def top_ancestor_min(z: Tensor, h: Hierarchy) -> Tensor:
+    """z: (C, N). (C, N) min(z_v, z_top(v)) over v and its level-1 ancestor only: the reference
+    code's ancestor set (intermediate ancestors are skipped); the gradient goes to the smaller."""
+    own = torch.arange(h.num_classes)[:, None]
+    top = h.top_ancestor[:, None]
+    with torch.no_grad():
+        index = torch.where(z <= z.index_select(0, h.top_ancestor), own, top)
+    return z.gather(0, index)
 
 
 def descendant_max(z: Tensor, h: Hierarchy) -> Tensor:

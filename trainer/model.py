@@ -36,7 +36,8 @@ class NetOutput:
 
 def build_head(config: ModelConfig, num_classes: int) -> HyperbolicHead | EuclideanHead:
     if config.head is HeadKind.HYPERBOLIC:
-        return HyperbolicHead(config.embed_dim, num_classes, curvature=config.curvature, clip_radius=config.clip_radius)
+        return HyperbolicHead(config.embed_dim, num_classes, curvature=config.curvature, clip_radius=config.clip_radius,
+                              scales=config.learnable_scales)
     return EuclideanHead(config.embed_dim, num_classes)
 
 

@@ -26,8 +26,14 @@ B = 1 − c‖p‖² and W = B·â + 2c·π·p (one (K, D) matrix),
 
 so the head is one 1×1 convolution plus elementwise terms (hyperbolic_math.md §2.2).
 
-Numerics (float32): features are clipped to Euclidean norm ≤ r before the exponential map
-(Guo et al., CVPR 2022), so √c‖x‖ ≤ tanh(√c r); 1 − c‖x‖² is computed as 1/cosh²(√c‖f‖), never
+The TOPICS reference transports the normal from the origin by the conformal factor,
+a_k = (1 − c‖p_k‖²)·r_k with r_k the learned normal (``transported_normals``), so its logit is
+2(1 − c‖p_k‖²)‖r_k‖·d; the direction â, and so d, is that of r_k.
+
+Numerics (float32): the exponential map's output is kept inside the ball. Projecting x onto
+‖x‖ ≤ (1 − ε)/√c is the same as capping the feature norm at ``projection_radius`` =
+artanh(1 − ε)/√c before the map, which is how the folded form applies it (optionally with a
+smaller Guo et al. clipping radius, an ablation); 1 − c‖x‖² is computed as 1/cosh²(√c‖f‖), never
 as a difference of nearly equal numbers; norms are taken after scaling by the largest component,
 so huge features do not overflow. Offsets are kept inside the ball by ``project``.
 """
@@ -136,6 +142,19 @@ def dist0_from_features(f: Tensor, *, c: float, dim: int = 1, radius: float | No
     """
     norm = robust_norm(f, dim)
     return 2.0 * (norm if radius is None else norm.clamp(max=radius))
+
+
+def projection_radius(c: float, dtype: torch.dtype = torch.float32) -> float:
+    """Feature norm at which expmap0 reaches the projected edge of the ball: artanh(1 − ε)/√c,
+    ε = BALL_EPS[dtype] (4e-3 for float32: 2.196 at c = 2). Capping ‖f‖ there equals ``project``
+    applied after ``expmap0``."""
+    return math.atanh(1.0 - BALL_EPS.get(dtype, 1e-5)) / math.sqrt(c)
+
+
+def transported_normals(p: Tensor, r: Tensor, *, c: float) -> Tensor:
+    """a_k = (1 − c‖p_k‖²)·r_k: the normal r_k given at the origin, scaled by the conformal factor
+    at the offset p_k, as the TOPICS reference does. p, r: (K, D) -> (K, D)."""
+    return (1.0 - c * (p * p).sum(dim=-1, keepdim=True)) * r
 
 
 def folded_hyperplanes(p: Tensor, a: Tensor, *, c: float) -> tuple[Tensor, Tensor, Tensor, Tensor]:

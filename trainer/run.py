@@ -35,6 +35,7 @@ from topics.trainer.dataset import SegmentationSamples, focus_channels
 from topics.trainer.engine import TrainSettings, TrainState, to_training_layout, train_step
 from topics.trainer.evaluate import evaluate_confusion
 from topics.trainer.methods import Method, StepContext, make_method
+from topics.trainer.methods.joint import joint_epochs
 from topics.metrics import relative_degradation, step_metrics
 from topics.trainer.model import SegmentationNet
 
@@ -66,6 +67,7 @@ class RunPlan:
     subsets: list[np.ndarray]
     holdout: list[Sample]
     eval_samples: list[Sample]
+    joint_epochs: int | None = None  # joint training: epochs that match the incremental run's iterations
 
 
 def resolve_plan(config: RunConfig, data: Path, cache_dir: Path | None, progress: Progress = _no_progress) -> RunPlan:
@@ -80,12 +82,16 @@ def resolve_plan(config: RunConfig, data: Path, cache_dir: Path | None, progress
         index = build_label_index(data, config.dataset, "train", cache_dir=cache_dir, on_progress=bar.update)
     pool, holdout = split_holdout(len(index), config.split_seed)
     subsets = step_images(protocol, steps, index.presence, pool, config.split_seed)
+    joint = None
     if method.joint:
+        schedule = config.schedule
+        iterations = [schedule.epochs(s.step) * max(1, len(subset) // schedule.batch_size) for s, subset in zip(steps, subsets)]
+        joint = joint_epochs(iterations, len(pool), schedule.batch_size)
         steps, subsets = (steps[-1].as_joint(),), [pool]
     check_step_coverage(steps, subsets, index.presence, str(data))
     eval_samples = _eval_samples(data, config.dataset, index, holdout)
     return RunPlan(config, taxonomy, protocol, method, steps, list(index.samples), subsets,
-                   [index.samples[i] for i in holdout], eval_samples)
+                   [index.samples[i] for i in holdout], eval_samples, joint)
 
 
 def _eval_samples(data: Path, dataset: str, index: LabelIndex, holdout: np.ndarray) -> list[Sample]:
@@ -246,7 +252,8 @@ def _train_and_evaluate(plan: RunPlan, index: int, out: Path, progress: Progress
     data = step_dataset(plan, index)
     plan.method.prepare(model, ctx, data)
     samples = data.samples
-    settings = TrainSettings(config.schedule.epochs(space.step if not plan.method.joint else 0), config.schedule.batch_size,
+    epochs = plan.joint_epochs if plan.joint_epochs is not None else config.schedule.epochs(space.step)
+    settings = TrainSettings(epochs, config.schedule.batch_size,
                              config.optim.lr(space.step if not plan.method.joint else 0), config.optim.momentum,
                              config.optim.weight_decay, config.optim.poly_power, config.optim.grad_clip, config.seed,
                              config.schedule.loss_stride)

@@ -16,7 +16,7 @@ from topics.onnx_metadata import ModelMetadata
 ALLOWED_OPS = {
     "Abs", "Add", "ArgMax", "Asinh", "Cast", "Concat", "Conv", "Div", "Exp", "Expand", "Floor", "Gather", "GatherElements",
     "GreaterOrEqual", "Max", "Min", "Mul", "Neg", "Range", "ReduceL2", "ReduceMax", "ReduceMean", "ReduceSum", "Relu",
-    "Reshape", "Resize", "Shape", "Slice", "Softplus", "Sqrt", "Squeeze", "Sub", "Tanh", "Transpose", "Unsqueeze",
+    "Reshape", "Resize", "Shape", "Sigmoid", "Slice", "Softplus", "Sqrt", "Squeeze", "Sub", "Tanh", "Transpose", "Unsqueeze",
 }
 
 
@@ -145,3 +145,32 @@ def test_unwritable_output_directory_is_refused(tiny_run, run_cli):
     # /proc refuses new files even to root, unlike a chmod-ed folder
     code, _, err = run_cli(app, [str(tiny_run / "step0.pt"), "-o", "/proc/topics-model.onnx"])
     assert code == 2 and "not writable" in err
+
+
+def test_path_sum_export_passes_parity_and_decides_as_the_trainer(tiny_synthetic, tiny_config, tmp_path):
+    import torch
+
+    from topics.data.augment import IMAGENET_MEAN, IMAGENET_STD
+    from topics.data.layout import find_samples
+    from topics.images import read_image
+    from topics.trainer.checkpoint import load_checkpoint
+    from topics.trainer.evaluate import predict
+    from topics.trainer.methods import StepContext
+    from topics.trainer.run import model_from_checkpoint, step_from_checkpoint, train_run
+
+    train_run(tiny_config(method_options={"decision": "path-sum"}), tiny_synthetic, tmp_path / "run", 0, 0)
+    proto, report = export_checkpoint(tmp_path / "run" / "step0.pt", tmp_path / "m.onnx", ExportConfig(parity_images=2), tiny_synthetic)
+    assert report.label_agreement >= 0.999 and report.max_logprob_diff <= 1e-3
+    assert {n.op_type for n in proto.graph.node} <= ALLOWED_OPS
+    meta = ModelMetadata.from_props(session(tmp_path / "m.onnx").get_modelmeta().custom_metadata_map)
+    assert meta.preprocessing["decision"] == "path-sum"
+    record = load_checkpoint(tmp_path / "run" / "step0.pt")
+    space, method, _ = step_from_checkpoint(record)
+    model = model_from_checkpoint(record).eval()
+    image = read_image(find_samples(tiny_synthetic, "cityscapes", "val")[0].image)
+    labels, confidence, _ = session(tmp_path / "m.onnx").run(None, {"image": image[None]})
+    tensor = (torch.from_numpy(image).permute(2, 0, 1)[None].float() / 255 - torch.from_numpy(IMAGENET_MEAN).view(1, 3, 1, 1)) \
+        / torch.from_numpy(IMAGENET_STD).view(1, 3, 1, 1)
+    trainer = predict(model, method, StepContext(space, None, None, torch.Generator()), tensor.float())[0].numpy()
+    assert (np.asarray(space.candidates)[labels[0]] == trainer).mean() >= 0.999, "linear scores: upsampling commutes"
+    assert ((confidence > 0) & (confidence < 1)).all()

@@ -11,6 +11,7 @@ from onnx import TensorProto, helper
 
 from topics.export.fold import GraphBuilder, euclidean_head, hyperbolic_head
 from topics.trainer import poincare
+from topics.trainer.heads import HyperbolicHead
 
 
 def run_head(build, embedding: np.ndarray) -> np.ndarray:
@@ -25,17 +26,26 @@ def run_head(build, embedding: np.ndarray) -> np.ndarray:
     return session.run(None, {"embedding": embedding})[0]
 
 
-@pytest.mark.parametrize(("c", "max_offset"), [(2.0, 0.5), (2.0, 0.99), (1.0, 0.999), (5.0, 0.9)])
-def test_folded_hyperbolic_head_matches_the_float64_mlr(c, max_offset):
+@pytest.mark.parametrize(("c", "max_offset", "feature_scale", "logit_scale", "clip"),
+                         [(2.0, 0.5, 0.125, 14.3, None), (2.0, 0.99, 0.3, 100.0, None), (1.0, 0.999, 1.0, 1.0, 1.0),
+                          (5.0, 0.9, 0.5, 3.0, 0.8)])
+def test_folded_hyperbolic_head_matches_the_float64_head(c, max_offset, feature_scale, logit_scale, clip):
     g = torch.Generator().manual_seed(0)
     d, k = 16, 12
     direction = torch.randn(k, d, generator=g, dtype=torch.float64)
     offsets = direction / direction.norm(dim=1, keepdim=True) * torch.rand(k, 1, generator=g, dtype=torch.float64) * max_offset / math.sqrt(c)
     normals = torch.randn(k, d, generator=g, dtype=torch.float64)
-    f = torch.randn(2, d, 5, 7, generator=g, dtype=torch.float64) * 2  # many features get clipped
-    exact = poincare.mlr_logits(poincare.clip_features(f, 1.0), offsets, normals, c=c).numpy()
-    folded = run_head(lambda gb, x: hyperbolic_head(gb, x, offsets.numpy(), normals.numpy(), c, 1.0), f.float().numpy())
-    torch_head = poincare.mlr_logits(poincare.clip_features(f.float(), 1.0), offsets.float(), normals.float(), c=c).numpy()
+    f = torch.randn(2, d, 5, 7, generator=g, dtype=torch.float64) * 8  # many features reach the limit
+    head = HyperbolicHead(d, k, curvature=c, clip_radius=clip).double()
+    with torch.no_grad():
+        head.offsets.copy_(offsets)
+        head.normals.copy_(normals)
+        head.feature_log_scale.fill_(math.log(feature_scale))
+        head.logit_log_scale.fill_(math.log(logit_scale))
+        exact = head(f).numpy()
+        torch_head = head.float()(f.float()).double().numpy()
+    folded = run_head(lambda gb, x: hyperbolic_head(gb, x, offsets.numpy(), normals.numpy(), c, head.radius_limit,
+                                                    feature_scale, logit_scale), f.float().numpy())
     scale = max(1.0, np.abs(exact).max())
     assert np.abs(folded - exact).max() < 2e-3 * scale
     assert np.abs(folded - torch_head).max() < 2e-3 * scale

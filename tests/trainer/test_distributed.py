@@ -12,10 +12,11 @@ import torch
 from topics.trainer.checkpoint import load_checkpoint
 
 # At the default rates this tiny model is chaotic: even 1 versus 2 threads in one process drift
-# apart within a few iterations. A small rate keeps rounding differences at rounding size
-# (measured: 5e-5 between thread counts, and between 1 and 2 processes), while a wrongly scaled
-# gradient would move weights by about 1e-2. No clipping: clipping would hide a scale error.
-SMOOTH = {"optim": {"lr_base": 0.00001, "lr_incremental": 0.00001, "grad_clip": 1e6}, "schedule": {"threads": 2}}
+# apart within a few iterations. A small rate keeps rounding differences at rounding size: the
+# learnable logit scale (×14) amplifies the gradients, so the rate is 1e-6 (at 1e-5 the two runs
+# differed by 6e-4), while a gradient twice too large moves weights by up to 5e-3 (measured with
+# one process at 1e-6 and 2e-6). No clipping: clipping would hide a scale error.
+SMOOTH = {"optim": {"lr_base": 0.000001, "lr_incremental": 0.000001, "grad_clip": 1e6}, "schedule": {"threads": 2}}
 
 
 def free_port() -> int:

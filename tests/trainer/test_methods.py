@@ -111,3 +111,43 @@ def test_topics_hierarchical_loss_ablations_train(loss, tiny_synthetic, tmp_path
     config = config_for("topics", method_options={"hierarchical_loss": loss})
     metrics = train_run(config, tiny_synthetic, tmp_path / "run", 0, 1)
     assert metrics["steps"]["1"]["val"]["miou_all_bg"] is not None
+
+
+def test_joint_trains_as_many_iterations_as_the_whole_incremental_run(tiny_synthetic):
+    from topics.trainer.methods.joint import joint_epochs
+
+    assert joint_epochs([100, 12, 12], images=40, batch_size=4) == 13  # 124 iterations at 10 per epoch
+    assert joint_epochs([5], images=3, batch_size=8) == 5  # fewer images than a batch: one iteration per epoch
+    incremental = resolve_plan(config_for("topics"), tiny_synthetic, None)
+    joint = resolve_plan(config_for("joint"), tiny_synthetic, None)
+    batch = TINY["schedule"]["batch_size"]
+    total = sum(max(1, len(s) // batch) for s in incremental.subsets)  # one epoch per step in TINY
+    assert joint.joint_epochs * max(1, len(joint.subsets[0]) // batch) >= total
+    assert (joint.joint_epochs - 1) * max(1, len(joint.subsets[0]) // batch) < total
+
+
+@pytest.mark.parametrize("options", [{"decision": "path-sum", "pseudo_label_rule": "path-sum"},
+                                     {"tree_min_ancestors": "top-level", "level_ce_normalisation": "all-pixels"}])
+def test_topics_rule_options_train_a_step_and_are_stored_in_the_checkpoint(options, tiny_synthetic, tmp_path):
+    from topics.trainer.checkpoint import load_checkpoint
+
+    train_run(config_for("topics", method_options=options), tiny_synthetic, tmp_path / "run", 0, 1)
+    stored = load_checkpoint(tmp_path / "run" / "step1.pt")["config"]["method_options"]
+    assert {key: stored[key] for key in options} == options
+
+
+@pytest.mark.parametrize("stride", [1, 4])
+def test_loss_stride_subsamples_the_labels_the_losses_see(stride, tiny_synthetic, tmp_path, monkeypatch):
+    from topics.trainer.methods.topics import Topics
+
+    seen = []
+    original = Topics.loss
+
+    def recording(self, model, out, old_out, labels, ctx):
+        seen.append(tuple(labels.shape[-2:]))
+        return original(self, model, out, old_out, labels, ctx)
+
+    monkeypatch.setattr(Topics, "loss", recording)
+    train_run(config_for("topics", schedule={**TINY["schedule"], "loss_stride": stride}), tiny_synthetic, tmp_path / "run", 0, 0)
+    crop = TINY["schedule"]["crop"]
+    assert seen and set(seen) == {(crop[0] // stride, crop[1] // stride)}

@@ -15,7 +15,7 @@ from torch import Tensor
 
 from topics.protocol import ProtocolStep
 from topics.trainer.config import HeadKind
-from topics.trainer.decision import decide
+from topics.trainer.decision import DecisionRule, decide
 from topics.trainer.heads import NewClassInit
 from topics.trainer.hierarchy import Hierarchy
 from topics.trainer.model import NetOutput, SegmentationNet
@@ -91,6 +91,11 @@ class Method:
              ctx: StepContext) -> dict[str, Tensor]:
         raise NotImplementedError
 
+    @property
+    def decision_rule(self) -> DecisionRule:
+        """How candidates are scored (``topics.trainer.decision``); the export follows it."""
+        return DecisionRule.PATH_PRODUCT
+
     def decide(self, logits: Tensor, ctx: StepContext) -> Tensor:
         """Predicted channel per pixel (B, H, W) from full-resolution logits."""
-        return decide(logits, ctx.decode, ctx.candidates)[0]
+        return decide(logits, ctx.decode, ctx.candidates, self.decision_rule)[0]

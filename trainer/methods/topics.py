@@ -3,7 +3,15 @@ pseudo-labels, hyperplane-relation distillation (L_rel) and radius preservation 
 
 Step t loss: L_hier(new GT ∪ pseudo-labels) + w_rel·L_rel + w_dist·L_dist, with L_hier =
 5·tree-min + 1·per-level CE. Pseudo-labels replace background pixels by the old model's best class
-when its path probability exceeds 0.5 (else the pixel is ignored).
+when its probability exceeds 0.5 (else the pixel is ignored).
+
+Where the paper's text and the reference code differ, both are options (``TopicsOptions``): the
+decision and the pseudo-label rule (path product of sigmoids or path sum of logits, see
+``topics.trainer.decision``), the tree-min ancestor set and the per-level CE normalisation (see
+``topics.trainer.hierarchical_loss``); shared with ``joint`` through ``HierarchyRules``. The
+defaults were measured on held-out training images (README, "The rules where the paper and its
+code differ"): the per-level CE over all pixels (the reference) and no tree-min terms of their
+own for internal nodes (``internal_node_weight = 0``; 1 is the paper's formula).
 """
 
 from __future__ import annotations
@@ -18,9 +26,9 @@ from torch import Tensor
 
 from topics.errors import ConfigError
 from topics.trainer.ablation_losses import flat_bce, margin_loss, path_bce, path_cross_entropy
-from topics.trainer.decision import pseudo_labels
+from topics.trainer.decision import DecisionRule, pseudo_labels
 from topics.trainer.heads import HyperbolicHead, NewClassInit
-from topics.trainer.hierarchical_loss import hierarchical_loss
+from topics.trainer.hierarchy_rules import HierarchyRules
 from topics.trainer.methods.base import Method, StepContext
 from topics.trainer.model import NetOutput, SegmentationNet
 from topics.trainer.radius_loss import radius_loss
@@ -36,21 +44,21 @@ class HierarchicalLoss(str, Enum):
 
 
 @dataclass(frozen=True, kw_only=True)
-class TopicsOptions:
-    tree_min_weight: float = 5.0
-    level_ce_weight: float = 1.0
+class TopicsOptions(HierarchyRules):
     relation_weight: float = 10.0
     relation_top_k: int = 3
     relation_tau: float = 0.07
     radius_weight: float = 0.01
     pseudo_labels: bool = True
     pseudo_threshold: float = 0.5
+    pseudo_label_rule: DecisionRule = DecisionRule.PATH_PRODUCT
     new_class_init: NewClassInit = NewClassInit.ORIGIN
     hierarchical_loss: HierarchicalLoss = HierarchicalLoss.TREE_MIN
     margin_weight: float = 0.5
 
     def __post_init__(self) -> None:
-        for name in ("tree_min_weight", "level_ce_weight", "relation_weight", "radius_weight"):
+        super().__post_init__()
+        for name in ("relation_weight", "radius_weight"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"method_options.{name} must be >= 0, got {getattr(self, name)}")
         if not 0 < self.relation_tau <= 10:
@@ -61,6 +69,7 @@ class TopicsOptions:
             raise ConfigError(f"method_options.relation_top_k must be >= 1, got {self.relation_top_k}")
         object.__setattr__(self, "new_class_init", NewClassInit(self.new_class_init))
         object.__setattr__(self, "hierarchical_loss", HierarchicalLoss(self.hierarchical_loss))
+        object.__setattr__(self, "pseudo_label_rule", DecisionRule(self.pseudo_label_rule))
 
 
 class Topics(Method):
@@ -70,6 +79,10 @@ class Topics(Method):
     @property
     def flat(self) -> bool:
         return self.options.hierarchical_loss is HierarchicalLoss.FLAT_BCE
+
+    @property
+    def decision_rule(self) -> DecisionRule:
+        return self.options.decision
 
     def init_new_classes(self, model: SegmentationNet, ctx: StepContext) -> None:
         parents = [int(ctx.step.parent[c]) for c in ctx.step.new_classes]
@@ -89,7 +102,8 @@ class Topics(Method):
         if old_out is not None and opts.pseudo_labels:
             with torch.no_grad():
                 old_logits = old_out.full_logits(labels.shape[-2:])
-                labels = pseudo_labels(labels, old_logits, ctx.old_decode, ctx.old_candidates, opts.pseudo_threshold)
+                labels = pseudo_labels(labels, old_logits, ctx.old_decode, ctx.old_candidates, opts.pseudo_threshold,
+                                       opts.pseudo_label_rule)
         logits = out.full_logits(labels.shape[-2:])
         terms = self._hierarchy_terms(out, logits, labels, ctx)
         if old_out is None:
@@ -113,7 +127,7 @@ class Topics(Method):
             return {"path_ce": path_cross_entropy(logits, labels, ctx.decode, ctx.candidates)}
         if kind is HierarchicalLoss.FLAT_BCE:
             return {"flat_bce": flat_bce(logits, labels)}
-        terms = hierarchical_loss(logits, labels, ctx.hierarchy, opts.tree_min_weight, opts.level_ce_weight)
+        terms = opts.loss_terms(logits, labels, ctx.hierarchy)
         if kind is HierarchicalLoss.TREE_MIN_MARGIN:
             small = F.interpolate(labels[:, None].float(), size=out.embedding.shape[-2:], mode="nearest")[:, 0].long()
             terms["margin"] = opts.margin_weight * margin_loss(out.embedding, small, torch.from_numpy(ctx.step.parent))
