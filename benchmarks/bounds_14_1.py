@@ -34,14 +34,17 @@ def run_method(name: str, args) -> dict:
            "--epochs-base", str(args.epochs_base), "--epochs-incremental", str(args.epochs_incremental), "--seed", str(args.seed),
            "--threads", str(max(1, 2 // args.jobs)), *METHODS[name]]
     start = time.perf_counter()
-    subprocess.run(cmd, check=True, capture_output=args.jobs > 1)
+    if not (out / "done").is_file():  # a finished run is read back, not resumed
+        subprocess.run(cmd, check=True, capture_output=args.jobs > 1)
+        (out / "done").write_text("trained\n")
     metrics = json.loads((out / "metrics.json").read_text())
     last = metrics["steps"][max(metrics["steps"], key=int)]
-    return {"val": last["val"], "minutes": (time.perf_counter() - start) / 60, "steps": len(metrics["steps"])}
+    minutes = sum(step["train_seconds"] for step in metrics["steps"].values()) / 60
+    return {"val": last["val"], "minutes": minutes, "steps": len(metrics["steps"])}
 
 
 def table(results: dict) -> str:
-    rows = ["| method | 1-14 (base) | 15-19 (novel) | all | all + bg | minutes |", "|---|---|---|---|---|---|"]
+    rows = ["| method | 1-14 (base) | 15-19 (novel) | all | all + bg | training minutes |", "|---|---|---|---|---|---|"]
     for name, r in results.items():
         v = r["val"]
         cells = [v.get(k) for k in ("miou_base", "miou_novel", "miou_all", "miou_all_bg")]

@@ -20,7 +20,7 @@ class HierarchyRules:
     level_ce_weight: float = 1.0
     internal_node_weight: float = 0.0  # tree-min weight of nodes with children, relative to leaves (1: the paper)
     tree_min_ancestors: AncestorSet = AncestorSet.ALL
-    level_ce_normalisation: LevelNormalisation = LevelNormalisation.ALL_PIXELS
+    level_ce_normalisation: LevelNormalisation = LevelNormalisation.REACHED
     level_ce_input: LevelInput = LevelInput.SIGMOID
     decision: DecisionRule = DecisionRule.PATH_PRODUCT
 
