@@ -77,13 +77,13 @@ class HyperbolicHead(nn.Module):
         """exp(min(α, 0)), a 0-d tensor (1 without learnable scales)."""
         if not self.learnable_scales:
             return self.offsets.new_ones(())
-        return self.feature_log_scale.clamp(max=0.0).exp()
+        return _clamped(self.feature_log_scale, 0.0, self.training).exp()
 
     def logit_scale(self) -> Tensor:
         """exp(min(s, ln 100)), a 0-d tensor (1 without learnable scales)."""
         if not self.learnable_scales:
             return self.offsets.new_ones(())
-        return self.logit_log_scale.clamp(max=LOGIT_SCALE_MAX).exp()
+        return _clamped(self.logit_log_scale, LOGIT_SCALE_MAX, self.training).exp()
 
     def transported_normals(self) -> Tensor:
         """a = (1 − c‖p‖²)·r, (K, D)."""
@@ -114,6 +114,16 @@ class HyperbolicHead(nn.Module):
                     normals[old + i] = normals[parent] * (1 + PARENT_INIT_NOISE * torch.randn(self.embed_dim, generator=generator))
         self.offsets = nn.Parameter(offsets)
         self.normals = nn.Parameter(normals)
+
+
+def _clamped(log_scale: nn.Parameter, ceiling: float, training: bool) -> Tensor:
+    """min(log_scale, ceiling). In training the parameter itself is clamped first, as the
+    reference does on every forward: a functional clamp alone would leave a parameter that
+    crossed the ceiling there for good, with zero gradient."""
+    if training and log_scale.item() > ceiling:  # only then: an in-place write invalidates earlier uses in the graph
+        with torch.no_grad():
+            log_scale.clamp_(max=ceiling)
+    return log_scale.clamp(max=ceiling)
 
 
 class EuclideanHead(nn.Module):

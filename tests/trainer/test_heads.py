@@ -124,3 +124,13 @@ def test_optimizer_puts_only_the_offsets_in_the_ball_group():
 def test_poly_schedule_decays_to_zero():
     f = poly_lambda(100, 0.9)
     assert f(0) == 1.0 and f(100) == 0.0 and 0 < f(50) < 1
+
+
+def test_a_scale_past_its_clamp_is_pulled_back_in_training_and_keeps_its_gradient():
+    head = HyperbolicHead(8, 4, curvature=2.0)
+    with torch.no_grad():
+        head.feature_log_scale.fill_(0.5)
+        head.logit_log_scale.fill_(6.0)
+    head(torch.randn(1, 8, 2, 2)).sum().backward()
+    assert head.feature_log_scale.item() == 0.0 and head.logit_log_scale.item() == pytest.approx(math.log(100))
+    assert head.feature_log_scale.grad.abs() > 0 and head.logit_log_scale.grad.abs() > 0
