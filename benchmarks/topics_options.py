@@ -24,7 +24,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from paper_tables import write_preset  # noqa: E402  (one TOML writer for the benchmarks)
+from paper_tables import fmt, write_preset  # noqa: E402  (shared with the paper tables)
 
 # name -> (description, extra topics-train options, preset, whole protocol?); whole-protocol runs
 # start from the base step of the run named in BASE_FROM (the same base model, compared from step 1 on)
@@ -171,13 +171,6 @@ def summary(metrics: dict, split: str) -> dict:
     rare = [last["iou"][c] for c in RARE if last["iou"].get(c) is not None]
     return {"base_step0": first["miou_base"], "all": last["miou_all"], "novel": last.get("miou_novel"),
             "rare": statistics.mean(rare) if rare else None}
-
-
-def fmt(values) -> str:
-    values = [v for v in values if v is not None]
-    if not values:
-        return "-"
-    return f"{statistics.mean(values):.2f}" + (f" ± {statistics.stdev(values):.2f}" if len(values) > 1 else "")
 
 
 def report(results: dict, decisions: dict, internal: dict, args) -> str:

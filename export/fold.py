@@ -105,11 +105,14 @@ def euclidean_head(g: GraphBuilder, f: str, weight: np.ndarray, bias: np.ndarray
     return g.op("Conv", [f, g.const("W", weight.astype(np.float32)[:, :, None, None]), g.const("b", bias.astype(np.float32))])
 
 
-def log_sigmoids(g: GraphBuilder, z: str) -> tuple[str, str]:
-    """(log σ(z), log σ(−z)) = (Min(z, 0) − s, Min(−z, 0) − s) with s = Softplus(−|z|)."""
+def log_sigmoids(g: GraphBuilder, z: str, *, with_negative: bool = True) -> tuple[str, str | None]:
+    """(log σ(z), log σ(−z)) = (Min(z, 0) − s, Min(−z, 0) − s) with s = Softplus(−|z|); the second
+    is None (no nodes) when ``with_negative`` is False."""
     zero = g.const("zero", np.array(0.0, np.float32))
     soft = g.op("Softplus", [g.op("Neg", [g.op("Abs", [z])])])
     positive = g.op("Sub", [g.op("Min", [z, zero]), soft])
+    if not with_negative:
+        return positive, None
     negative = g.op("Sub", [g.op("Min", [g.op("Neg", [z]), zero]), soft])
     return positive, negative
 
@@ -122,8 +125,9 @@ def decision(hier: GraphBuilder, g: GraphBuilder, logits: str, image: str, plan:
     Only the scores are upsampled over all candidates; the hierarchy count of the chosen candidate
     is read from the low-resolution counts at the pixel's nearest cell, one gather per pixel.
     """
-    positive, negative = log_sigmoids(hier, logits)
-    if plan.rule is DecisionRule.PATH_SUM:
+    path_sum = plan.rule is DecisionRule.PATH_SUM
+    positive, negative = log_sigmoids(hier, logits, with_negative=not path_sum)  # log σ(−z) only feeds path-product
+    if path_sum:
         scores = hier.op("Conv", [logits, hier.const("decode", plan.path_sum_decode[:, :, None, None])])
     else:
         both = hier.op("Concat", [positive, negative], axis=1)

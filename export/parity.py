@@ -20,7 +20,7 @@ from topics.errors import CheckFailedError
 from topics.export.decode_plan import DecodePlan
 from topics.export.fold import SCORES
 from topics.export.reference import ReferencePipeline
-from topics.trainer.decision import DecisionRule
+from topics.trainer.decision import score_log_probability
 from topics.trainer.model import SegmentationNet
 
 DEFAULT_SIZE = (256, 512)
@@ -75,14 +75,6 @@ def session_with_scores(proto: onnx.ModelProto, threads: int = 2) -> ort.Inferen
     return ort.InferenceSession(debug.SerializeToString(), options, providers=["CPUExecutionProvider"])
 
 
-def log_probabilities(scores: np.ndarray, plan: DecodePlan) -> np.ndarray:
-    """Candidate scores -> log-probabilities: path sums S give log σ(S), computed stably."""
-    if plan.rule is not DecisionRule.PATH_SUM:
-        return scores
-    s = scores.astype(np.float64)
-    return np.minimum(s, 0.0) - np.log1p(np.exp(-np.abs(s)))
-
-
 def check_parity(proto: onnx.ModelProto, model: SegmentationNet, plan: DecodePlan, images: list[np.ndarray],
                  min_agreement: float, max_logprob_diff: float) -> ParityReport:
     """Run both pipelines; ``CheckFailedError`` (no file is written) when the gate fails."""
@@ -96,8 +88,8 @@ def check_parity(proto: onnx.ModelProto, model: SegmentationNet, plan: DecodePla
         agree += int((labels == expected["labels"].numpy()).sum())
         hier_agree += int((hierarchy == expected["hierarchy"].numpy()).sum())
         pixels += labels.size
-        got, want = log_probabilities(scores, plan), log_probabilities(expected["scores"].numpy(), plan)
-        worst_logp = max(worst_logp, float(np.abs(got - want).max()))
+        got, want = (score_log_probability(t, plan.rule) for t in (torch.from_numpy(scores), expected["scores"]))
+        worst_logp = max(worst_logp, float((got - want).abs().max()))
         worst_conf = max(worst_conf, float(np.abs(confidence - expected["confidence"].numpy()).max()))
     report = ParityReport(len(images), [list(im.shape[:2]) for im in images], pixels, agree / pixels, hier_agree / pixels,
                           worst_logp, worst_conf)

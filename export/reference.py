@@ -52,11 +52,11 @@ class ReferencePipeline(nn.Module):
     @torch.no_grad()
     def forward(self, image: Tensor) -> dict[str, Tensor]:
         z = self.model(preprocess(image)).logits
-        positive, negative = stable_logsigmoid(z), stable_logsigmoid(-z)
+        positive = stable_logsigmoid(z)
         if self.rule is DecisionRule.PATH_SUM:
             scores = torch.einsum("nc,bchw->bnhw", self.path_sum, z)
         else:
-            scores = torch.einsum("nc,bchw->bnhw", self.decode, torch.cat([positive, negative], dim=1))
+            scores = torch.einsum("nc,bchw->bnhw", self.decode, torch.cat([positive, stable_logsigmoid(-z)], dim=1))
         path = torch.einsum("vc,bchw->bvhw", self.path, positive)
         qualifying = torch.einsum("nv,bvhw->bnhw", self.on_path, (path >= self.log_threshold).float())
         size = image.shape[1:3]
