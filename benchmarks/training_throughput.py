@@ -1,12 +1,17 @@
-"""Benchmark: training throughput and peak memory, TOPICS versus the same network with a flat CE head.
+"""Benchmark: training throughput and peak memory, fp32 and bf16 side by side, TOPICS versus the
+same network with a flat CE head, and what the data loader adds.
 
-Both variants train the base step of Cityscapes 14-1 on the synthetic data (real data loading and
-augmentation, 128x256 crops, batch 8, 2 threads): TOPICS = hyperbolic head + hierarchical loss;
-flat CE = Euclidean 1x1 head + softmax cross-entropy on the leaves. Timing interleaves the
-variants in one process (rounds of K iterations each, after warm-up) and reports medians; peak
-memory (max RSS) is measured for each variant in a fresh subprocess.
+Every variant trains the base step of Cityscapes 14-1 on the synthetic data (128x256 crops,
+batch 8, 2 threads): TOPICS = hyperbolic head + hierarchical loss; flat CE = Euclidean 1x1 head +
+softmax cross-entropy on the leaves; each in fp32 and in bf16 (``--precision``). Each variant is
+timed twice: with the real loader (augmentation + batching of decoded, cached images, as from the
+second epoch on) and on pre-made batch tensors, so the difference is what the loader adds. Timing
+interleaves all variants in one process (rounds of K iterations each, after warm-up) and reports
+medians; peak memory (max RSS) is measured for each variant in a fresh subprocess. The one-off
+cost of decoding the images (the first epoch) is reported separately.
 
-Targets: TOPICS >= 30 images/s and <= 2 GB peak; TOPICS step time / flat CE step time <= 1.25.
+Targets (issue 16): TOPICS >= 60 img/s and flat CE >= 70 img/s in bf16; TOPICS step / flat CE
+step <= 1.15; peak RSS <= 2 GB; loader overhead <= 5 %.
 
     .venv/bin/python benchmarks/training_throughput.py --data runs/bench/syn1000 --json runs/bench/throughput.json
 """
@@ -14,6 +19,7 @@ Targets: TOPICS >= 30 images/s and <= 2 GB peak; TOPICS step time / flat CE step
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 import resource
@@ -33,39 +39,78 @@ from topics.trainer.methods import make_method
 from topics.trainer.methods.base import StepContext
 from topics.trainer.model import SegmentationNet
 from topics.trainer.optim import build_optimizer
+from topics.trainer.precision import Precision, cpu_bf16_units
 from topics.trainer.run import resolve_plan, step_dataset
 
-VARIANTS = {"topics": ("topics", "hyperbolic"), "flat_ce": ("finetune", "euclidean")}
+HEADS = {"topics": ("topics", "hyperbolic"), "flat_ce": ("finetune", "euclidean")}
+PRECISIONS = ("fp32", "bf16")
+PREMADE_BATCHES = 4
 
 
-def make_iteration(variant: str, data_root: Path, threads: int, batch: int):
-    """A closure running one training iteration of ``variant`` on batch after batch of real data."""
+def make_iteration(head: str, precision: str, data_root: Path, threads: int, batch: int, loader: bool):
+    """A closure running one training iteration of ``head`` in ``precision``, on batches from the
+    real loader or on ``PREMADE_BATCHES`` batches made beforehand."""
     torch.set_num_threads(threads)
-    method, head = VARIANTS[variant]
-    config = merge_config(RunConfig(method=method), {"model": {"head": head}, "schedule": {"batch_size": batch, "threads": threads}})
+    method, head_kind = HEADS[head]
+    config = merge_config(RunConfig(method=method), {"model": {"head": head_kind}, "schedule": {"batch_size": batch, "threads": threads}})
     plan = resolve_plan(config, data_root, None)
     space = plan.steps[0]
+    torch.manual_seed(0)
     model = SegmentationNet(config.model, space.num_classes)
     method = make_method(config.method, config.options)
     ctx = StepContext(space, None, None, torch.Generator().manual_seed(0))
     data = step_dataset(plan, 0)
-    settings = engine.TrainSettings(1, batch, 0.01, 0.9, 1e-4, 0.9, 1.0, 0, config.schedule.loss_stride)
+    for index in range(len(data)):  # decode once: the steady state from the second epoch on
+        data.raw(index)
+    settings = engine.TrainSettings(1, batch, 0.01, 0.9, 1e-4, 0.9, 1.0, 0, config.schedule.loss_stride, Precision(precision))
     engine.to_training_layout(model)
     optimizer = build_optimizer(model, model.ball_parameters(), config.model.curvature, 0.01, 0.9, 1e-4)
     model.train()
     rng = np.random.default_rng(0)
+    source = data
+    if not loader:
+        premade = [data.batch(rng.choice(len(data), size=batch, replace=False)) for _ in range(PREMADE_BATCHES)]
+        source = _Premade(premade)
 
     def iterate() -> None:
         indices = rng.choice(len(data), size=batch, replace=False)
-        engine._iteration(model, model, method, ctx, data, indices, optimizer, settings)
+        engine._iteration(model, model, method, ctx, source, indices, optimizer, settings)
 
     return iterate
 
 
-def measure_memory(variant: str, args) -> float:
+class _Premade:
+    """Stands in for the dataset: hands out ready batches in turn."""
+
+    def __init__(self, batches: list) -> None:
+        self.batches = itertools.cycle(batches)
+
+    def batch(self, indices) -> tuple[torch.Tensor, torch.Tensor]:
+        return next(self.batches)
+
+
+def decode_seconds_per_image(data_root: Path) -> float:
+    config = RunConfig()
+    data = step_dataset(resolve_plan(config, data_root, None), 0)
+    start = time.perf_counter()
+    for index in range(len(data)):
+        data.raw(index)
+    return (time.perf_counter() - start) / len(data)
+
+
+def peak_rss_mb() -> float:
+    """This process's peak resident memory. VmHWM starts afresh at exec; ru_maxrss would carry
+    the parent's peak over the fork (Linux)."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def measure_memory(head: str, precision: str, args) -> float:
     """Peak RSS in MB of a fresh process that warms up and runs ``args.iterations`` iterations."""
     cmd = [sys.executable, __file__, "--data", str(args.data), "--threads", str(args.threads), "--batch", str(args.batch),
-           "--iterations", str(args.iterations), "--memory-of", variant]
+           "--iterations", str(args.iterations), "--memory-of", f"{head}:{precision}"]
     out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
     return float(out.strip().splitlines()[-1])
 
@@ -78,39 +123,61 @@ def main() -> None:
     parser.add_argument("--iterations", type=int, default=5, help="iterations per variant per round")
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--warmup", type=int, default=3)
+    parser.add_argument("--precisions", default=",".join(PRECISIONS), help="comma-separated subset of fp32,bf16")
     parser.add_argument("--json", type=Path)
-    parser.add_argument("--memory-of", choices=list(VARIANTS), help=argparse.SUPPRESS)
+    parser.add_argument("--memory-of", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.memory_of:
-        step = make_iteration(args.memory_of, args.data, args.threads, args.batch)
+        head, precision = args.memory_of.split(":")
+        step = make_iteration(head, precision, args.data, args.threads, args.batch, loader=True)
         for _ in range(args.warmup + args.iterations):
             step()
-        print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+        print(peak_rss_mb())
         return
-    steps = {name: make_iteration(name, args.data, args.threads, args.batch) for name in VARIANTS}
+    precisions = [p for p in args.precisions.split(",") if p]
+    variants = [(head, precision, loader) for precision in precisions for head in HEADS for loader in (True, False)]
+    steps = {v: make_iteration(*v[:2], args.data, args.threads, args.batch, v[2]) for v in variants}
     for step in steps.values():
         for _ in range(args.warmup):
             step()
-    times: dict[str, list[float]] = {name: [] for name in VARIANTS}
+    times: dict = {v: [] for v in variants}
     for _ in range(args.rounds):
-        for name, step in steps.items():
+        for variant, step in steps.items():
             start = time.perf_counter()
             for _ in range(args.iterations):
                 step()
-            times[name].append((time.perf_counter() - start) / args.iterations)
-    medians = {name: statistics.median(values) for name, values in times.items()}
-    memory = {name: measure_memory(name, args) for name in VARIANTS}
+            times[variant].append((time.perf_counter() - start) / args.iterations)
+    median = {v: statistics.median(t) for v, t in times.items()}
+    memory = {f"{h}/{p}": measure_memory(h, p, args) for p in precisions for h in HEADS}
+    rows = {}
+    for precision in precisions:
+        for head in HEADS:
+            real, premade = median[(head, precision, True)], median[(head, precision, False)]
+            rows[f"{head}/{precision}"] = {
+                "images_per_second": args.batch / real, "seconds_per_iteration": real,
+                "premade_seconds_per_iteration": premade, "loader_overhead": real / premade - 1,
+                "peak_rss_mb": memory[f"{head}/{precision}"],
+                "rounds": times[(head, precision, True)], "premade_rounds": times[(head, precision, False)],
+            }
+    ratio = {p: median[("topics", p, True)] / median[("flat_ce", p, True)] for p in precisions}
+    speedup = ({h: median[(h, "fp32", True)] / median[(h, "bf16", True)] for h in HEADS}
+               if set(PRECISIONS) <= set(precisions) else {})
     result = {
         "crop": [128, 256], "batch": args.batch, "threads": args.threads, "rounds": args.rounds, "iterations_per_round": args.iterations,
-        "seconds_per_iteration": times, "median_seconds_per_iteration": medians,
-        "images_per_second": {name: args.batch / t for name, t in medians.items()},
-        "peak_rss_mb": memory, "topics_over_flat_ce": medians["topics"] / medians["flat_ce"],
-        "targets": {"images_per_second": 30, "peak_rss_mb": 2048, "topics_over_flat_ce": 1.25},
-        "load_average": os.getloadavg(), "torch": torch.__version__,
+        "variants": rows, "topics_over_flat_ce": ratio, "bf16_speedup": speedup,
+        "decode_seconds_per_image": decode_seconds_per_image(args.data),
+        "targets": {"topics_images_per_second": 60, "flat_ce_images_per_second": 70, "peak_rss_mb": 2048,
+                    "topics_over_flat_ce": 1.15, "loader_overhead": 0.05},
+        "cpu_bf16_units": cpu_bf16_units(), "load_average": os.getloadavg(), "torch": torch.__version__,
     }
-    for name in VARIANTS:
-        print(f"{name:8s} {result['images_per_second'][name]:6.1f} img/s  (median of {args.rounds} rounds)  peak RSS {memory[name]:7.0f} MB")
-    print(f"TOPICS step time / flat CE step time: {result['topics_over_flat_ce']:.3f}  (target <= 1.25)")
+    for name, row in rows.items():
+        print(f"{name:13s} {row['images_per_second']:6.1f} img/s  loader +{100 * row['loader_overhead']:4.1f} %"
+              f"  peak RSS {row['peak_rss_mb']:5.0f} MB  (median of {args.rounds} rounds)")
+    for precision, value in ratio.items():
+        print(f"TOPICS step / flat CE step, {precision}: {value:.3f}  (target <= 1.15)")
+    for head, value in speedup.items():
+        print(f"bf16 speed-up, {head}: {value:.2f}x")
+    print(f"decoding (first epoch only): {1000 * result['decode_seconds_per_image']:.1f} ms per image")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(result, indent=1))

@@ -97,6 +97,8 @@ def train(
     head: Optional[str] = typer.Option(None, help="hyperbolic or euclidean (default: the method's)."),
     curvature: Optional[float] = typer.Option(None, help="Ball curvature c."),
     threads: Optional[int] = typer.Option(None, help="CPU threads (shared by torchrun processes)."),
+    precision: Optional[str] = typer.Option(
+        None, help="Backbone training precision: bf16, fp32 or auto (default: bf16 where the CPU has AMX-BF16 or AVX512-BF16)."),
     seed: Optional[int] = typer.Option(None, help="Seed of model initialisation and augmentation."),
     config: Optional[Path] = typer.Option(None, help="Preset TOML file (explicit options override it)."),
     dry_run: bool = typer.Option(False, help="Print the resolved configuration and exit."),
@@ -109,7 +111,7 @@ def train(
     from topics.trainer.config import RunConfig
     from topics.trainer.methods import method_class
     from topics.trainer.report import format_step_table
-    from topics.trainer.run import train_run
+    from topics.trainer.run import train_run, with_resolved_precision
 
     first, last = _parse_steps(steps)
     cli = _cli_overrides(
@@ -117,7 +119,7 @@ def train(
         schedule__epochs_base=epochs_base if epochs_base is not None else epochs,
         schedule__epochs_incremental=epochs_incremental if epochs_incremental is not None else epochs,
         schedule__batch_size=batch_size, schedule__crop=list(parse_size(crop, "--crop")) if crop else None,
-        schedule__threads=threads, optim__lr_base=lr_base, optim__lr_incremental=lr_incremental,
+        schedule__threads=threads, schedule__precision=precision, optim__lr_base=lr_base, optim__lr_incremental=lr_incremental,
         model__head=head, model__curvature=curvature,
     )
     merged = _deep_update(_preset(config), cli)
@@ -126,7 +128,7 @@ def train(
         merged.setdefault("model", {})["head"] = method_class(chosen).default_head.value
     run_config = RunConfig.from_dict(_deep_update(config_to_dict(RunConfig(method=chosen)), merged), "configuration")
     if dry_run:
-        typer.echo(json.dumps(run_config.to_dict(), indent=1))
+        typer.echo(json.dumps(with_resolved_precision(run_config).to_dict(), indent=1))
         return
     metrics = train_run(run_config, data, out, first, last, progress=_bar)
     if distributed.is_main():

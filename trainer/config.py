@@ -13,6 +13,7 @@ from typing import Any
 
 from topics.config import config_from_dict, config_to_dict
 from topics.errors import ConfigError
+from topics.trainer.precision import Precision
 
 
 class HeadKind(str, Enum):
@@ -82,6 +83,8 @@ class ScheduleConfig:
     ``loss_stride`` computes the losses on labels subsampled by that factor (nearest) against the
     logits upsampled to the same size. The reference works at full resolution (1); on a CPU the
     loss then costs more than the network, and 2 gives nearly the same gradients for a quarter.
+    ``precision`` is the backbone's training precision (``topics.trainer.precision``); ``auto`` is
+    resolved to bf16 or fp32 when a run starts, and the run stores the resolved value.
     """
 
     epochs_base: int = 30
@@ -92,6 +95,7 @@ class ScheduleConfig:
     eval_batch_size: int = 4
     threads: int = 2
     loss_stride: int = 4
+    precision: Precision = Precision.AUTO
 
     def __post_init__(self) -> None:
         _check("schedule.epochs_base", 1 <= self.epochs_base <= 10_000, self.epochs_base, "1..10000")
@@ -102,6 +106,8 @@ class ScheduleConfig:
         _check("schedule.eval_batch_size", 1 <= self.eval_batch_size <= 256, self.eval_batch_size, "1..256")
         _check("schedule.threads", 1 <= self.threads <= 256, self.threads, "1..256")
         _check("schedule.loss_stride", self.loss_stride in (1, 2, 4), self.loss_stride, "1, 2 or 4")
+        _check("schedule.precision", self.precision in {p.value for p in Precision}, self.precision, "auto, bf16 or fp32")
+        object.__setattr__(self, "precision", Precision(self.precision))
 
     def epochs(self, step: int) -> int:
         return self.epochs_base if step == 0 else self.epochs_incremental

@@ -14,7 +14,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from topics.data.augment import AugmentConfig, augment, normalize
+from topics.data.augment import IMAGENET_MEAN, IMAGENET_STD, AugmentConfig, augment, normalize
 from topics.data.layout import Sample
 from topics.datasets import IGNORE_INDEX
 from topics.images import read_image, read_label
@@ -48,12 +48,34 @@ class SegmentationSamples(Dataset):
             self._cache[index] = pair
         return pair
 
-    def __getitem__(self, index: int) -> tuple[torch.Tensor, torch.Tensor]:
+    def raw(self, index: int) -> tuple[np.ndarray, np.ndarray]:
+        """The (augmented) sample before normalisation: (H, W, 3) uint8 image, (H, W) uint8 label."""
         image, label = self._load(index)
         if self.augmentation is not None:
             rng = np.random.default_rng((self.seed, self.step, self.epoch, index))
             image, label = augment(image, label, rng, self.augmentation, self.focus if self.focus.any() else None)
+        return image, label
+
+    def __getitem__(self, index: int) -> tuple[torch.Tensor, torch.Tensor]:
+        image, label = self.raw(index)
         return torch.from_numpy(normalize(image)), torch.from_numpy(label.astype(np.int64))
+
+    def batch(self, indices: Sequence[int]) -> tuple[torch.Tensor, torch.Tensor]:
+        """Samples ``indices`` as one batch: (B, 3, H, W) normalised float32 in channels-last
+        layout (what the convolutions take fastest) and (B, H, W) long labels; equal crop sizes
+        required. Normalising the stacked uint8 batch costs a fraction of doing it per image."""
+        images, labels = zip(*(self.raw(int(i)) for i in indices))
+        return normalize_batch(torch.from_numpy(np.stack(images))), torch.from_numpy(np.stack(labels)).long()
+
+
+_MEAN = torch.from_numpy(IMAGENET_MEAN * 255)
+_INV_STD = torch.from_numpy(1 / (IMAGENET_STD * 255))
+
+
+def normalize_batch(images: torch.Tensor) -> torch.Tensor:
+    """(B, H, W, 3) uint8 RGB -> (B, 3, H, W) float32 with ImageNet mean and std, channels-last
+    (the permuted view of the stacked images is already that layout)."""
+    return images.permute(0, 3, 1, 2).float().sub_(_MEAN[:, None, None]).mul_(_INV_STD[:, None, None])
 
 
 def focus_channels(labelled: Sequence[int]) -> list[int]:

@@ -21,6 +21,7 @@ from topics.trainer.dataset import SegmentationSamples
 from topics.trainer.methods.base import Method, StepContext
 from topics.trainer.model import SegmentationNet
 from topics.trainer.optim import build_optimizer, poly_lambda
+from topics.trainer.precision import Precision, autocast
 from topics.trainer.reduction import world_size
 
 log = logging.getLogger(__name__)
@@ -37,6 +38,7 @@ class TrainSettings:
     grad_clip: float
     seed: int
     loss_stride: int = 1
+    precision: Precision = Precision.FP32
 
 
 @dataclass
@@ -64,11 +66,6 @@ def to_training_layout(*models: nn.Module | None) -> None:
     for model in models:
         if model is not None:
             model.to(memory_format=torch.channels_last)
-
-
-def collate(dataset: SegmentationSamples, indices: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
-    images, labels = zip(*(dataset[int(i)] for i in indices))
-    return torch.stack(images).contiguous(memory_format=torch.channels_last), torch.stack(labels)
 
 
 def train_step(model: SegmentationNet, wrapped: nn.Module, method: Method, ctx: StepContext, data: SegmentationSamples,
@@ -116,13 +113,17 @@ def train_step(model: SegmentationNet, wrapped: nn.Module, method: Method, ctx: 
 
 
 def _iteration(model, wrapped, method, ctx, data, indices, optimizer, settings) -> dict[str, float]:
-    images, labels = collate(data, indices)
+    images, labels = data.batch(indices)
     labels = labels[:, :: settings.loss_stride, :: settings.loss_stride]
-    out = method.outputs(model, images, wrapped(images))
+    with autocast(settings.precision):
+        net_out = wrapped(images)
+    out = method.outputs(model, images, net_out)
     old_out = None
     if ctx.old_model is not None:
         with torch.no_grad():
-            old_out = method.outputs(ctx.old_model, images, ctx.old_model(images))
+            with autocast(settings.precision):
+                old_net_out = ctx.old_model(images)
+            old_out = method.outputs(ctx.old_model, images, old_net_out)
     terms = method.loss(model, out, old_out, labels, ctx)
     loss = sum(terms.values())
     optimizer.zero_grad(set_to_none=True)

@@ -22,7 +22,11 @@ mean's denominator: the pixels that reach the level (pixels without an ancestor 
 pixels are left out), or all pixels, ignored ones included (the reference code).
 
 Shapes: logits (B, C, H, W) at label resolution; labels (B, H, W) long channel ids, 255 = ignore.
-Internally everything runs on (C, N) row matrices (``topics.trainer.hierarchy``).
+Internally everything runs on (C, N) level-order row matrices (``topics.trainer.hierarchy``). A
+pixel is positive exactly for the nodes on its label's path, so the minima are taken along that
+path only, and the tree-min sum is Σ_v w_v·softplus(M_v) (every node negative) corrected on the
+path: + Σ_{v ∈ A(y)} w_v·(softplus(−m_v) − softplus(M_v)). The per-level CE reads the target's
+score on the same path.
 """
 
 from __future__ import annotations
@@ -34,7 +38,7 @@ import torch.nn.functional as F
 from torch import Tensor
 
 from topics.datasets import IGNORE_INDEX
-from topics.trainer.hierarchy import Hierarchy, ancestor_min, descendant_max, rows, top_ancestor_min
+from topics.trainer.hierarchy import Hierarchy, descendant_max, label_paths, level_rows, path_minimum, path_top_minimum
 from topics.trainer.reduction import global_mean, masked_mean
 
 
@@ -53,10 +57,6 @@ class LevelInput(str, Enum):
     LOGITS = "logits"  # softmax over M_v (HSSN)
 
 
-def _ancestor_min(z: Tensor, h: Hierarchy, ancestors: AncestorSet) -> Tensor:
-    return top_ancestor_min(z, h) if AncestorSet(ancestors) is AncestorSet.TOP_LEVEL else ancestor_min(z, h)
-
-
 def _flat_labels(labels: Tensor) -> tuple[Tensor, Tensor]:
     """(N,) labels with ignored pixels mapped to channel 0, and the (N,) validity mask."""
     flat = labels.reshape(-1)
@@ -64,69 +64,80 @@ def _flat_labels(labels: Tensor) -> tuple[Tensor, Tensor]:
     return torch.where(valid, flat, torch.zeros_like(flat)), valid
 
 
-def _tree_min_sum(low: Tensor, high: Tensor, labels: Tensor, valid: Tensor, h: Hierarchy, internal_weight: float = 1.0) -> Tensor:
-    """(N,) per-pixel tree-min loss: Σ_v w_v·term_v with w_v = 1 / (nodes on v's level), times
-    ``internal_weight`` for nodes that have children at this step (1: the paper's formula).
+class _Paths:
+    """What both terms read for a batch: level-order logits z, descendant maxima M, and each
+    pixel's label path (rows, real entries restricted to valid pixels)."""
 
-    term_v = −log σ(min_A z) = softplus(−min_A z) for positives and −log σ(−max_D z) =
-    softplus(max_D z) for negatives: one softplus of a selected argument.
-    """
-    positive = h.is_label_ancestor.index_select(1, labels) & valid  # (C, N): v ∈ A(label)
+    def __init__(self, logits: Tensor, labels: Tensor, h: Hierarchy) -> None:
+        self.h = h
+        self.z = level_rows(logits, h)
+        self.flat, self.valid = _flat_labels(labels)
+        self.high = descendant_max(self.z, h)
+        self.rows, real = label_paths(self.flat, h)
+        self.real = real & self.valid[None]
+
+    def along_path(self, x: Tensor) -> Tensor:
+        """(C, N) level-order rows -> (L, N) their values on each pixel's label path."""
+        return x.gather(0, self.rows)
+
+
+def _node_weights(h: Hierarchy, internal_weight: float, dtype: torch.dtype) -> Tensor:
+    """(C,) per row: 1 / (nodes on its level), times ``internal_weight`` for nodes with children."""
+    weights = 1.0 / h.level_sizes.to(dtype)
+    return torch.where(h.is_internal, weights * internal_weight, weights) if internal_weight != 1.0 else weights
+
+
+def _tree_min_sum(paths: _Paths, ancestors: AncestorSet, internal_weight: float) -> Tensor:
+    """(N,) per-pixel tree-min loss Σ_v w_v·term_v: term_v = softplus(−min_A z) = −log σ(min_A z)
+    for v ∈ A(label) and softplus(max_D z) = −log σ(−max_D z) for the other nodes."""
+    on_path = paths.along_path(paths.z)
+    low = path_top_minimum(on_path) if AncestorSet(ancestors) is AncestorSet.TOP_LEVEL else path_minimum(on_path)
+    weights = _node_weights(paths.h, internal_weight, paths.z.dtype)
     # softplus returns x above the threshold; at 30 that is exact to 1e-13 and exp(30) is finite
-    term = F.softplus(torch.where(positive, -low, high), threshold=30.0)
-    weights = 1.0 / h.level_sizes.to(term.dtype)
-    if internal_weight != 1.0:
-        weights = torch.where(h.is_internal, weights * internal_weight, weights)
-    return weights @ term
+    every_negative = weights @ F.softplus(paths.high, threshold=30.0)
+    positive = F.softplus(-low, threshold=30.0) - F.softplus(paths.along_path(paths.high), threshold=30.0)
+    return every_negative + (weights[paths.rows] * positive * paths.real).sum(0)
 
 
 def tree_min_loss(logits: Tensor, labels: Tensor, h: Hierarchy, ancestors: AncestorSet = AncestorSet.ALL,
                   internal_weight: float = 1.0) -> Tensor:
     """Σ over levels of the mean tree-min term over valid pixels and the level's nodes."""
-    z = rows(logits)
-    flat, valid = _flat_labels(labels)
-    low, high = _ancestor_min(z, h, ancestors), descendant_max(z, h)
-    return masked_mean(_tree_min_sum(low, high, flat, valid, h, internal_weight), valid)
+    paths = _Paths(logits, labels, h)
+    return masked_mean(_tree_min_sum(paths, ancestors, internal_weight), paths.valid)
 
 
-def _level_cross_entropy(high: Tensor, labels: Tensor, valid: Tensor, h: Hierarchy,
-                         normalisation: LevelNormalisation = LevelNormalisation.REACHED,
+def _level_cross_entropy(paths: _Paths, normalisation: LevelNormalisation = LevelNormalisation.REACHED,
                          level_input: LevelInput = LevelInput.SIGMOID) -> Tensor:
     """Σ over levels of the softmax cross-entropy on s' = σ(max over descendants), or on the
-    maxima themselves (``LevelInput.LOGITS``)."""
-    total = high.new_zeros(())
-    scores = high if LevelInput(level_input) is LevelInput.LOGITS else torch.sigmoid(high)
+    maxima themselves (``LevelInput.LOGITS``), against the label's ancestor on that level."""
+    h = paths.h
+    scores = paths.high if LevelInput(level_input) is LevelInput.LOGITS else torch.sigmoid(paths.high)
+    target = paths.along_path(scores)  # row d: the score of the label's level-d ancestor
     every_pixel = LevelNormalisation(normalisation) is LevelNormalisation.ALL_PIXELS
-    for d, level in enumerate(h.levels):
-        if len(level) < 2:
+    total = scores.new_zeros(())
+    for d in range(h.num_levels):
+        if h.level_starts[d + 1] - h.level_starts[d] < 2:
             continue  # a level with one node has nothing to discriminate
-        target = torch.where(valid, h.level_targets[d].index_select(0, labels), torch.full_like(labels, -1))
-        log_p = torch.log_softmax(scores.index_select(0, level), dim=0)  # (n_d, N)
-        keep = target >= 0
-        picked = log_p.gather(0, target.clamp_min(0)[None])[0]
-        count = torch.tensor(labels.numel(), device=labels.device) if every_pixel else keep.sum()
-        total = total + global_mean(-(picked * keep).sum(), count)
+        keep = paths.real[d]
+        loss = (torch.logsumexp(h.level(scores, d), dim=0) - target[d]) * keep
+        count = torch.tensor(keep.numel(), device=keep.device) if every_pixel else keep.sum()
+        total = total + global_mean(loss.sum(), count)
     return total
 
 
 def level_cross_entropy(logits: Tensor, labels: Tensor, h: Hierarchy,
                         normalisation: LevelNormalisation = LevelNormalisation.REACHED,
                         level_input: LevelInput = LevelInput.SIGMOID) -> Tensor:
-    z = rows(logits)
-    flat, valid = _flat_labels(labels)
-    return _level_cross_entropy(descendant_max(z, h), flat, valid, h, normalisation, level_input)
+    return _level_cross_entropy(_Paths(logits, labels, h), normalisation, level_input)
 
 
 def hierarchical_loss(logits: Tensor, labels: Tensor, h: Hierarchy, tree_min_weight: float = 5.0, ce_weight: float = 1.0,
                       ancestors: AncestorSet = AncestorSet.ALL,
                       normalisation: LevelNormalisation = LevelNormalisation.REACHED,
                       level_input: LevelInput = LevelInput.SIGMOID, internal_weight: float = 1.0) -> dict[str, Tensor]:
-    """The two weighted terms of L_hier, by name (the descendant maxima are shared)."""
-    z = rows(logits)
-    flat, valid = _flat_labels(labels)
-    high = descendant_max(z, h)
-    low = _ancestor_min(z, h, ancestors)
+    """The two weighted terms of L_hier, by name (the descendant maxima and paths are shared)."""
+    paths = _Paths(logits, labels, h)
     return {
-        "tree_min": tree_min_weight * masked_mean(_tree_min_sum(low, high, flat, valid, h, internal_weight), valid),
-        "level_ce": ce_weight * _level_cross_entropy(high, flat, valid, h, normalisation, level_input),
+        "tree_min": tree_min_weight * masked_mean(_tree_min_sum(paths, ancestors, internal_weight), paths.valid),
+        "level_ce": ce_weight * _level_cross_entropy(paths, normalisation, level_input),
     }

@@ -1,16 +1,18 @@
-"""The class hierarchy of one step as index tensors, and the min/max recursions over it.
+"""The class hierarchy of one step as index tensors, and the extremes the hierarchical loss needs.
 
-Channels are grouped by depth (level 1 = children of the root). For every level below the first,
-``parent_pos[d]`` holds the position of each node's parent inside level d−1, which turns
+The loss works on ``(C, N)`` matrices — one row per node, one column per pixel — with the rows in
+*level order* (the nodes of level 1 = children of the root first, then level 2, …), so that every
+level is a contiguous block of rows and every gather copies whole rows.
 
-- the minimum over inclusive ancestors, m_v = min(z_v, m_parent(v)), into one pass down, and
-- the maximum over inclusive descendants, M_v = max(z_v, max over children M_c), into one pass up,
+- The maximum over inclusive descendants, M_v = max(z_v, max over children M_c), is one pass up
+  the levels: per level, one ``scatter_reduce`` of the children's maxima into their parents' rows;
+  its gradient is one pass down (``_DescendantMax``).
+- The minimum over inclusive ancestors is only ever needed on the label's own path (the nodes a
+  pixel is positive for), so it is a running minimum (``cummin``) along each pixel's path, which
+  is one gather of depth ≤ L rows per pixel.
 
-a few row gathers per level instead of a (C × C) mask over every pixel. The recursions run without
-autograd and return, per channel and pixel, *which* channel attains the extreme; the values are
-then one differentiable gather, whose backward is a single scatter (the gradient of a min or max
-goes to its arg, as for torch.amin). They work on ``(C, N)`` matrices — one row per channel, one
-column per pixel — so that every gather copies contiguous rows.
+Both extremes pass their gradient to the single node that attains them; for the maximum, ties go
+to the node itself, then to its first child in level order.
 """
 
 from __future__ import annotations
@@ -26,27 +28,25 @@ from topics.protocol import ProtocolStep
 
 @dataclass(frozen=True)
 class Hierarchy:
-    """Index tensors of a step's tree, in channel numbering.
+    """Index tensors of a step's tree. Row r is the r-th node in level order; channel c is row
+    ``row_of[c]``.
 
-    ``levels[d]``: channels at depth d+1; ``parent_pos[d]``: each level-d node's parent as a position
-    in level d−1 (None for level 1); ``children_pad[d]``: (n_d, k) positions of each node's children
-    in level d+1, padded with n_{d+1}; ``inverse``: channel -> row in the level-by-level order;
-    ``is_label_ancestor``: (C, C) bool, [v, c] when v ∈ A(c); ``level_targets[d]``: (C,) long, for a
-    label channel the position of its level-d ancestor in ``levels[d]``, or −1;
-    ``level_sizes``: (C,) float, the number of nodes on each channel's level; ``top_ancestor``:
-    (C,) long, each channel's level-1 ancestor (itself on level 1); ``is_internal``: (C,) bool,
-    the channel has children at this step.
+    ``order``: (C,) channel of each row; ``row_of``: (C,) row of each channel; ``level_starts``:
+    the first row of each level and the row count, (L + 1) ints; ``paths``: (C, L) long, for each
+    channel the rows of its inclusive ancestors from level 1 down, padded with its own row;
+    ``depth``: (C,) long, the number of real entries of each path; ``parent_pos[d]``: for level
+    d ≥ 1, (n_d,) long, each node's parent as a position in level d − 1; ``level_sizes``: (C,) float, per row the number of nodes on its level; ``is_internal``: (C,)
+    bool, per row, the node has children at this step.
     """
 
     num_classes: int
-    levels: tuple[Tensor, ...]
-    parent_pos: tuple[Tensor | None, ...]
-    children_pad: tuple[Tensor | None, ...]
-    inverse: Tensor
-    is_label_ancestor: Tensor
-    level_targets: tuple[Tensor, ...]
+    order: Tensor
+    row_of: Tensor
+    level_starts: tuple[int, ...]
+    paths: Tensor
+    depth: Tensor
+    parent_pos: tuple[Tensor, ...]
     level_sizes: Tensor
-    top_ancestor: Tensor
     is_internal: Tensor
 
     @classmethod
@@ -55,102 +55,119 @@ class Hierarchy:
         parent = np.asarray(parent, dtype=np.int64)
         num = len(parent)
         depth = np.zeros(num, dtype=np.int64)
-        ancestors = np.eye(num, dtype=bool)  # [c, a]: a ∈ A(c)
         for c in range(num):
             if parent[c] >= 0:
                 depth[c] = depth[parent[c]] + 1
-                ancestors[c] |= ancestors[parent[c]]
         levels = [np.flatnonzero(depth == d) for d in range(depth.max() + 1)]
-        position = np.zeros(num, dtype=np.int64)
-        sizes = np.zeros(num, dtype=np.float32)
-        for level in levels:
-            position[level] = np.arange(len(level))
-            sizes[level] = len(level)
-        parent_pos = [None] + [torch.from_numpy(position[parent[level]]) for level in levels[1:]]
-        children_pad: list[Tensor | None] = [None] * len(levels)
-        for d in range(len(levels) - 1):
-            kids = [np.flatnonzero(position[parent[levels[d + 1]]] == i) for i in range(len(levels[d]))]
-            width = max(len(k) for k in kids)
-            # pad with the position one past the level's end: a row of -inf is appended at use
-            children_pad[d] = torch.tensor([list(k) + [len(levels[d + 1])] * (width - len(k)) for k in kids], dtype=torch.long)
-        level_targets = []
-        for level in levels:
-            on_level = ancestors[:, level]
-            target = np.where(on_level.any(axis=1), position[level][on_level.argmax(axis=1)], -1)
-            level_targets.append(torch.from_numpy(target.astype(np.int64)))
-        inverse = np.empty(num, dtype=np.int64)
-        inverse[np.concatenate(levels)] = np.arange(num)
-        top = np.array([np.flatnonzero(ancestors[c] & (depth == 0))[0] for c in range(num)], dtype=np.int64)
-        return cls(num, tuple(torch.from_numpy(level) for level in levels), tuple(parent_pos), tuple(children_pad),
-                   torch.from_numpy(inverse), torch.from_numpy(ancestors.T.copy()), tuple(level_targets), torch.from_numpy(sizes),
-                   torch.from_numpy(top), torch.from_numpy(np.isin(np.arange(num), parent)))
+        order = np.concatenate(levels)
+        row_of = np.empty(num, dtype=np.int64)
+        row_of[order] = np.arange(num)
+        starts = np.cumsum([0] + [len(level) for level in levels])
+        num_levels = len(levels)
+        paths = np.zeros((num, num_levels), dtype=np.int64)
+        for c in range(num):
+            chain = [c]
+            while parent[chain[-1]] >= 0:
+                chain.append(parent[chain[-1]])
+            rows = [row_of[a] for a in reversed(chain)]
+            paths[c] = rows + [row_of[c]] * (num_levels - len(rows))
+        position = row_of - starts[depth]  # position of each channel inside its level
+        parent_pos = tuple(torch.from_numpy(position[parent[level]]) for level in levels[1:])
+        sizes = np.concatenate([np.full(len(level), float(len(level)), dtype=np.float32) for level in levels])
+        internal = np.isin(order, parent)
+        return cls(num, torch.from_numpy(order), torch.from_numpy(row_of), tuple(int(s) for s in starts),
+                   torch.from_numpy(paths), torch.from_numpy(depth + 1), parent_pos, torch.from_numpy(sizes),
+                   torch.from_numpy(internal))
 
     @classmethod
     def from_step(cls, step: ProtocolStep) -> Hierarchy:
         return cls.from_parents(step.parent)
 
+    @property
+    def num_levels(self) -> int:
+        return len(self.level_starts) - 1
 
-def rows(z: Tensor) -> Tensor:
-    """(B, C, H, W) -> (C, B·H·W): one row per channel."""
-    return z.transpose(0, 1).reshape(z.shape[1], -1)
-
-
-@torch.no_grad()
-def ancestor_argmin(z: Tensor, h: Hierarchy) -> Tensor:
-    """z: (C, N). (C, N) long: for every channel v, the channel u ∈ A(v) with the smallest z_u."""
-    values, index = [], []
-    for d, level in enumerate(h.levels):
-        own = z.index_select(0, level)
-        own_index = level[:, None].expand_as(own)
-        if d == 0:
-            values.append(own)
-            index.append(own_index)
-            continue
-        up_value = values[d - 1].index_select(0, h.parent_pos[d])
-        up_index = index[d - 1].index_select(0, h.parent_pos[d])
-        keep = own <= up_value
-        values.append(torch.where(keep, own, up_value))
-        index.append(torch.where(keep, own_index, up_index))
-    return torch.cat(index).index_select(0, h.inverse)
+    def level(self, x: Tensor, d: int) -> Tensor:
+        """The rows of level d (0 = level 1) of a level-order matrix, a view."""
+        return x[self.level_starts[d] : self.level_starts[d + 1]]
 
 
-@torch.no_grad()
-def descendant_argmax(z: Tensor, h: Hierarchy) -> Tensor:
-    """z: (C, N). (C, N) long: for every channel v, the channel u ∈ D(v) with the largest z_u."""
-    last = h.levels[-1]
-    values = [z.index_select(0, last)]
-    index = [last[:, None].expand_as(values[0])]
-    for d in range(len(h.levels) - 2, -1, -1):
-        level = h.levels[d]
-        value = z.index_select(0, level)
-        best = level[:, None].expand_as(value).clone()
-        below_value = torch.cat([values[0], values[0].new_full((1, value.shape[1]), float("-inf"))])
-        below_index = torch.cat([index[0], index[0].new_zeros((1, value.shape[1]))])
-        for column in h.children_pad[d].T:
-            candidate = below_value.index_select(0, column)
-            better = candidate > value
-            value = torch.where(better, candidate, value)
-            best = torch.where(better, below_index.index_select(0, column), best)
-        values.insert(0, value)
-        index.insert(0, best)
-    return torch.cat(index).index_select(0, h.inverse)
-
-
-def ancestor_min(z: Tensor, h: Hierarchy) -> Tensor:
-    """z: (C, N). (C, N) m_v = min over A(v) of z; the gradient goes to the minimising ancestor."""
-    return z.gather(0, ancestor_argmin(z, h))
-
-
-def top_ancestor_min(z: Tensor, h: Hierarchy) -> Tensor:
-    """z: (C, N). (C, N) min(z_v, z_top(v)) over v and its level-1 ancestor only: the reference
-    code's ancestor set (intermediate ancestors are skipped); the gradient goes to the smaller."""
-    own = torch.arange(h.num_classes)[:, None]
-    top = h.top_ancestor[:, None]
-    with torch.no_grad():
-        index = torch.where(z <= z.index_select(0, h.top_ancestor), own, top)
-    return z.gather(0, index)
+def level_rows(z: Tensor, h: Hierarchy) -> Tensor:
+    """(B, C, H, W) logits -> (C, B·H·W), one row per node in level order."""
+    return z.transpose(0, 1).reshape(z.shape[1], -1).index_select(0, h.order)
 
 
 def descendant_max(z: Tensor, h: Hierarchy) -> Tensor:
-    """z: (C, N). (C, N) M_v = max over D(v) of z; the gradient goes to the maximising descendant."""
-    return z.gather(0, descendant_argmax(z, h))
+    """z: (C, N) in level order. (C, N) M_v = max over the inclusive descendants D(v) of z."""
+    return _DescendantMax.apply(z, h)
+
+
+def _parent_index(h: Hierarchy, d: int, width: int) -> Tensor:
+    """(n_d, width) index of each level-d node's parent row in level d − 1 (for scatter/gather)."""
+    return h.parent_pos[d - 1][:, None].expand(-1, width)
+
+
+class _DescendantMax(torch.autograd.Function):
+    """M_v = max(z_v, max_children M_c), bottom-up. Backward, top-down: the gradient reaching v
+    goes to z_v if z_v = M_v, else to the first child c with M_c = M_v, and so on down."""
+
+    @staticmethod
+    def forward(ctx, z: Tensor, h: Hierarchy) -> Tensor:
+        maxima = [h.level(z, h.num_levels - 1)]
+        for d in range(h.num_levels - 2, -1, -1):
+            below = maxima[0]
+            maxima.insert(0, h.level(z, d).scatter_reduce(0, _parent_index(h, d + 1, z.shape[1]), below, "amax", include_self=True))
+        high = torch.cat(maxima)
+        ctx.h = h
+        ctx.save_for_backward(z, high)
+        return high
+
+    @staticmethod
+    def backward(ctx, grad: Tensor) -> tuple[Tensor, None]:
+        h = ctx.h
+        z, high = ctx.saved_tensors
+        width = z.shape[1]
+        reaching = h.level(grad, 0)
+        grads = []
+        for d in range(h.num_levels - 1):
+            own = h.level(z, d) == h.level(high, d)
+            grads.append(torch.where(own, reaching, 0.0))
+            index = _parent_index(h, d + 1, width)
+            below_high = h.level(high, d + 1)
+            candidate = below_high == h.level(high, d).gather(0, index)
+            candidate &= ~own.gather(0, index)
+            reaching = h.level(grad, d + 1) + torch.where(_first_per_parent(candidate, index, own.shape), reaching.gather(0, index), 0.0)
+        grads.append(reaching)
+        return torch.cat(grads), None
+
+
+def _first_per_parent(candidate: Tensor, index: Tensor, parents: torch.Size) -> Tensor:
+    """``candidate`` (n, N) bool restricted to the first candidate among each parent's children
+    (in level order); tied siblings are rare, so the exact tie-break runs only when one occurs."""
+    counts = torch.zeros(parents, dtype=torch.int32).scatter_add_(0, index, candidate.to(torch.int32))
+    if not bool((counts > 1).any()):
+        return candidate
+    position = torch.arange(candidate.shape[0])[:, None].expand_as(candidate)
+    first = torch.where(candidate, position, candidate.shape[0])
+    first = first.new_full(parents, candidate.shape[0]).scatter_reduce(0, index, first, "amin", include_self=True)
+    return candidate & (first.gather(0, index) == position)
+
+
+def label_paths(labels: Tensor, h: Hierarchy) -> tuple[Tensor, Tensor]:
+    """labels: (N,) channels. (L, N) rows of each pixel's label path (level 1 first, padded with
+    the label's row) and the (L, N) bool mask of the real entries (the nodes of A(label))."""
+    rows = h.paths.index_select(0, labels).T
+    real = torch.arange(h.num_levels)[:, None] < h.depth.index_select(0, labels)[None]
+    return rows, real
+
+
+def path_minimum(on_path: Tensor) -> Tensor:
+    """(L, N) z along each pixel's label path -> (L, N) min over the inclusive ancestors A(v) of
+    each path node v: a running minimum from level 1 down."""
+    return torch.cummin(on_path, dim=0).values
+
+
+def path_top_minimum(on_path: Tensor) -> Tensor:
+    """(L, N) z along each pixel's label path -> (L, N) min(z_v, z_top(v)) over each path node and
+    its level-1 ancestor only (the reference code's ancestor set; intermediate ones skipped)."""
+    return torch.minimum(on_path, on_path[:1])

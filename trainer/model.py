@@ -69,10 +69,13 @@ class SegmentationNet(nn.Module):
         return self.head(embedding)
 
     def forward(self, image: Tensor) -> NetOutput:
-        """image: (B, 3, H, W) normalised float32."""
+        """image: (B, 3, H, W) normalised float32. Under bf16 autocast (``topics.trainer.precision``)
+        the features are bf16; the embedding and the logits are always float32."""
         features = self.forward_features(image)
         embedding = self.forward_embedding(features)
-        return NetOutput(self.forward_head(embedding), embedding, features)
+        with torch.autocast("cpu", enabled=False):  # the head's hyperbolic maths needs float32
+            embedding = embedding.float()
+            return NetOutput(self.forward_head(embedding), embedding, features)
 
     def grow(self, parents: Sequence[int], init: NewClassInit, generator: torch.Generator | None = None) -> None:
         """Append ``len(parents)`` classes (see the heads' ``grow``)."""

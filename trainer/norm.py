@@ -48,7 +48,9 @@ class SyncBatchNorm2d(nn.BatchNorm2d):
     def forward(self, x: Tensor) -> Tensor:
         if not (self.training and dist.is_available() and dist.is_initialized() and dist.get_world_size() > 1):
             return super().forward(x)
-        # two passes (mean, then squared deviations) keep float32 variances accurate
+        # two passes (mean, then squared deviations) keep float32 variances accurate; bf16
+        # activations (bf16 training) are normalised in float32 and returned in bf16
+        dtype, x = x.dtype, x.float()
         count = torch.tensor([x.shape[0] * x.shape[2] * x.shape[3]], dtype=x.dtype)
         sums = _AllReduceSum.apply(torch.cat([x.sum(dim=(0, 2, 3)), count]))
         total = sums[-1]
@@ -61,4 +63,4 @@ class SyncBatchNorm2d(nn.BatchNorm2d):
             self.running_mean.mul_(1 - self.momentum).add_(self.momentum * mean.detach())
             self.running_var.mul_(1 - self.momentum).add_(self.momentum * unbiased.detach())
         inv = torch.rsqrt(var + self.eps)
-        return centred * (inv * self.weight)[None, :, None, None] + self.bias[None, :, None, None]
+        return (centred * (inv * self.weight)[None, :, None, None] + self.bias[None, :, None, None]).to(dtype)

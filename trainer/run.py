@@ -8,6 +8,7 @@ checkpoint (``RUN/step{t}.partial.pt``). ``RUN/metrics.json`` collects every ste
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import logging
 import time
@@ -38,6 +39,7 @@ from topics.trainer.methods import Method, StepContext, make_method
 from topics.trainer.methods.joint import joint_epochs
 from topics.metrics import relative_degradation, step_metrics
 from topics.trainer.model import SegmentationNet
+from topics.trainer.precision import Precision, resolve_precision
 
 log = logging.getLogger(__name__)
 
@@ -103,22 +105,32 @@ def _eval_samples(data: Path, dataset: str, index: LabelIndex, holdout: np.ndarr
         return [index.samples[i] for i in holdout]
 
 
+def with_resolved_precision(config: RunConfig) -> RunConfig:
+    """``config`` with ``schedule.precision`` auto replaced by what this CPU runs best (logged)."""
+    precision, why = resolve_precision(config.schedule.precision)
+    if distributed.is_main():
+        log.info("training precision: %s (%s)", precision.value, why)
+    return dataclasses.replace(config, schedule=dataclasses.replace(config.schedule, precision=precision))
+
+
 def check_run_dir(out: Path, config: RunConfig) -> None:
-    """Create ``out`` with run.json, or verify that an existing run used the same configuration."""
+    """Create ``out`` with run.json, or verify that an existing run used the same configuration.
+
+    The main process writes the record; every process passes one barrier and then checks it (a
+    process returning early from a barrier the others wait at would hang a torchrun job)."""
     record = out / "run.json"
     mine = config.to_dict()
     if distributed.is_main():
         remove_stale_temporaries(out)  # left by a writer killed mid-write
-    if record.is_file():
-        theirs = json.loads(record.read_text(encoding="utf-8"))
-        diff = _first_difference(theirs, mine)
-        if diff:
-            raise ConfigError(f"{out} holds a run with another configuration ({diff}); resume with the same options or use a new --out")
-        return
-    if distributed.is_main():
-        out.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(record, json.dumps(mine, indent=1))
+        if not record.is_file():
+            out.mkdir(parents=True, exist_ok=True)
+            atomic_write_text(record, json.dumps(mine, indent=1))
     distributed.barrier()
+    theirs = json.loads(record.read_text(encoding="utf-8"))
+    theirs.get("schedule", {}).setdefault("precision", Precision.FP32.value)  # runs from before the setting
+    diff = _first_difference(theirs, mine)
+    if diff:
+        raise ConfigError(f"{out} holds a run with another configuration ({diff}); resume with the same options or use a new --out")
 
 
 def _first_difference(a, b, path: str = "") -> str:
@@ -195,6 +207,7 @@ def train_run(config: RunConfig, data: Path, out: Path, first: int = 0, last: in
     """Train steps ``first``..``last`` (inclusive, default: all) and return the metrics record."""
     distributed.init_distributed()
     torch.set_num_threads(max(1, config.schedule.threads // max(1, distributed_world())))
+    config = with_resolved_precision(config)
     check_run_dir(out, config)
     plan = resolve_plan(config, data, out / "cache", progress)
     indices = _step_range(plan, first, last, out)
@@ -256,7 +269,7 @@ def _train_and_evaluate(plan: RunPlan, index: int, out: Path, progress: Progress
     settings = TrainSettings(epochs, config.schedule.batch_size,
                              config.optim.lr(space.step if not plan.method.joint else 0), config.optim.momentum,
                              config.optim.weight_decay, config.optim.poly_power, config.optim.grad_clip, config.seed,
-                             config.schedule.loss_stride)
+                             config.schedule.loss_stride, config.schedule.precision)
     to_training_layout(model, ctx.old_model)
     wrapped = _wrap(model)
     started = time.perf_counter()

@@ -18,6 +18,12 @@ from topics.trainer.checkpoint import load_checkpoint
 # one process at 1e-6 and 2e-6). No clipping: clipping would hide a scale error.
 SMOOTH = {"optim": {"lr_base": 0.000001, "lr_incremental": 0.000001, "grad_clip": 1e6}, "schedule": {"threads": 2}}
 
+# bf16 rounds every activation to 8 bits of mantissa: one process with 1 thread and with 2 threads
+# then differ by 3.2e-4 in the stem weights (measured), and DDP against one process by 3.0e-4; a
+# gradient twice too large still moves weights by several 1e-3.
+BF16_ATOL = 1e-3
+BF16_STATISTICS_RTOL = 1e-2  # running statistics of bf16 activations: 8-bit mantissas, 2^-8 = 0.4 %
+
 
 def free_port() -> int:
     with socket.socket() as s:
@@ -32,14 +38,17 @@ def train(args, distributed: bool, env) -> subprocess.CompletedProcess:
     return subprocess.run(prefix + args, capture_output=True, text=True, env=env, timeout=600)
 
 
-def close(a_path, b_path, atol):
+def close(a_path, b_path, atol, statistics_rtol=1e-3):
+    """Weights within ``atol`` (+ 1e-3 relative); batch-norm running statistics, which average
+    activations rather than integrate gradients, within ``statistics_rtol``."""
     a, b = load_checkpoint(a_path)["model"], load_checkpoint(b_path)["model"]
     for name in a:
-        torch.testing.assert_close(b[name].float(), a[name].float(), rtol=1e-3, atol=atol, msg=f"{b_path.name} {name}")
+        rtol = statistics_rtol if name.endswith(("running_mean", "running_var")) else 1e-3
+        torch.testing.assert_close(b[name].float(), a[name].float(), rtol=rtol, atol=atol, msg=f"{b_path.name} {name}")
 
 
 def test_two_processes_match_one_process_with_the_same_global_batch(tiny_synthetic, tiny_preset, tmp_path):
-    preset = tiny_preset(**SMOOTH)
+    preset = tiny_preset(optim=SMOOTH["optim"], schedule={**SMOOTH["schedule"], "precision": "fp32"})
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     common = ["--data", str(tiny_synthetic), "--config", str(preset)]
     single, ddp = tmp_path / "single", tmp_path / "ddp"
@@ -58,3 +67,15 @@ def test_two_processes_match_one_process_with_the_same_global_batch(tiny_synthet
     result = train(common + ["--out", str(isolated), "--steps", "1:1"], True, env)
     assert result.returncode == 0, result.stderr[-2000:]
     close(single / "step1.pt", isolated / "step1.pt", atol=1e-5)
+
+
+def test_two_processes_match_one_process_in_bf16(tiny_synthetic, tiny_preset, tmp_path):
+    preset = tiny_preset(optim=SMOOTH["optim"], schedule={**SMOOTH["schedule"], "precision": "bf16"})
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    common = ["--data", str(tiny_synthetic), "--config", str(preset), "--steps", "0:0"]
+    single, ddp = tmp_path / "single", tmp_path / "ddp"
+    assert train(common + ["--out", str(single)], False, env).returncode == 0
+    result = train(common + ["--out", str(ddp)], True, env)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "training precision: bf16" in result.stderr
+    close(single / "step0.pt", ddp / "step0.pt", atol=BF16_ATOL, statistics_rtol=BF16_STATISTICS_RTOL)

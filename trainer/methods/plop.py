@@ -63,7 +63,9 @@ def pod_embedding(feature: Tensor) -> Tensor:
 
 
 def local_pod(features: list[Tensor], old_features: list[Tensor], factor: float) -> Tensor:
-    distances = [torch.linalg.vector_norm(pod_embedding(f) - pod_embedding(o.detach()), dim=1).mean() for f, o in zip(features, old_features)]
+    """Features may be bf16 (bf16 training): the distillation is computed in float32."""
+    distances = [torch.linalg.vector_norm(pod_embedding(f.float()) - pod_embedding(o.detach().float()), dim=1).mean()
+                 for f, o in zip(features, old_features)]
     return factor * torch.stack(distances).mean()
 
 
