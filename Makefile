@@ -9,7 +9,7 @@ RUN    ?= runs/demo
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/pip install --quiet --disable-pip-version-check -e '.[test,bench]'
+	$(BIN)/pip install --quiet --disable-pip-version-check -e '.[train,test,bench]'
 	touch $(STAMP)
 
 install: $(STAMP)

@@ -18,6 +18,10 @@ import typer
 from topics.errors import ExitCode, TopicsError
 
 
+TRAINING_PACKAGES = ("torch", "onnx", "onnxscript")
+"""What ``pip install 'topics[train]'`` adds to the runtime (training, evaluation, export)."""
+
+
 def make_app(help_text: str) -> typer.Typer:
     """A Typer app with plain (not boxed) output, so errors stay one line."""
     return typer.Typer(help=help_text, add_completion=False, pretty_exceptions_enable=False, rich_markup_mode=None,
@@ -36,6 +40,11 @@ def run_app(app: typer.Typer, argv: Sequence[str] | None = None, prog_name: str 
         return _fail("interrupted", 130)
     except TopicsError as exc:
         return _fail(str(exc), exc.exit_code)
+    except ModuleNotFoundError as exc:
+        if exc.name and exc.name.split(".")[0] in TRAINING_PACKAGES:
+            return _fail(f"{prog_name or 'this command'} needs {exc.name.split('.')[0]}, which the runtime-only install leaves out; "
+                         "install the training extra: pip install 'topics[train]'", ExitCode.USAGE)
+        raise
     except Exception as exc:
         if type(exc).__name__ == "NoArgsIsHelpError":  # the tool was called without arguments
             print(exc.format_message())
