@@ -3,3 +3,7 @@
 This package imports only the shared core (``topics``), numpy, OpenCV and onnxruntime; a test
 runs it where importing torch fails.
 """
+
+from topics.runtime.segmenter import Result, Segmenter
+
+__all__ = ["Result", "Segmenter"]

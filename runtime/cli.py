@@ -29,11 +29,11 @@ def infer(
 
     from topics.errors import ConfigError, ExitCode
     from topics.runtime.infer import infer_folder, list_inputs
-    from topics.runtime.model import SegmentationModel
+    from topics.runtime.segmenter import Segmenter
 
     if batch < 1 or threads < 1 or max_side < 32:
         raise ConfigError("--batch and --threads must be >= 1 and --max-side >= 32")
-    loaded = SegmentationModel(model, threads, max_side)
+    loaded = Segmenter(model, threads=threads, max_side=max_side)
     total = len(list_inputs(images, recursive))
     with tqdm(total=total, desc="segmenting", unit="img", leave=False, disable=None) as bar:
         summary = infer_folder(images, loaded, out, batch, on_progress=bar.update, recursive=recursive)

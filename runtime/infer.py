@@ -11,14 +11,13 @@ import logging
 from collections.abc import Callable
 from pathlib import Path
 
-import numpy as np
 
 from topics.errors import DataError
 from topics.files import atomic_write_text, remove_stale_temporaries
 from topics.images import read_image
 from topics.runtime.latency import latency_summary
-from topics.runtime.model import Prediction, SegmentationModel
-from topics.runtime.outputs import safe_stem, write_outputs
+from topics.runtime.outputs import safe_stem
+from topics.runtime.segmenter import Result, Segmenter
 
 log = logging.getLogger(__name__)
 
@@ -37,24 +36,23 @@ def list_inputs(path: Path, recursive: bool = False) -> list[Path]:
     return files
 
 
-def image_record(name: str, outputs: dict, prediction: Prediction, model: SegmentationModel) -> dict:
-    """Per-image summary: size, latency, classes with pixel share, confidence, fallback share."""
-    labels = prediction.labels
-    counts = np.bincount(labels.ravel(), minlength=len(model.metadata.classes))
-    total = labels.size
-    fallback = prediction.hierarchy != model.class_nodes[labels]
+def image_record(name: str, outputs: dict, result: Result, segmenter: Segmenter) -> dict:
+    """Per-image summary: size, latency (total and per stage), classes with pixel share,
+    confidence, fallback share."""
+    fallback = result.hierarchy != segmenter.model.class_nodes[result.labels]
     return {
         "file": name,
         "outputs": outputs,
-        "size": list(labels.shape),
-        "latency_ms": prediction.seconds * 1000,
-        "classes": {model.metadata.classes[i].name: float(counts[i] / total) for i in np.flatnonzero(counts)},
-        "mean_confidence": float(prediction.confidence.mean()),
+        "size": list(result.labels.shape),
+        "latency_ms": result.seconds * 1000,
+        "stages_ms": {stage: seconds * 1000 for stage, seconds in result.timings.items()},
+        "classes": result.present(),
+        "mean_confidence": float(result.confidence.mean()),
         "fallback_share": float(fallback.mean()),
     }
 
 
-def infer_folder(inputs: Path, model: SegmentationModel, out: Path, batch: int = 1,
+def infer_folder(inputs: Path, model: Segmenter, out: Path, batch: int = 1,
                  on_progress: Callable[[int], None] | None = None, recursive: bool = False) -> dict:
     """Run ``model`` on every image under ``inputs``; write outputs and ``out/summary.json``."""
     files = list_inputs(inputs, recursive)
@@ -76,8 +74,8 @@ def infer_folder(inputs: Path, model: SegmentationModel, out: Path, batch: int =
             pending = []
     records += _flush(pending, model, out, taken, on_progress)
     summary = {
-        "model": str(model.path),
-        "threads": model.session.get_session_options().intra_op_num_threads,
+        "model": str(model.model.path),
+        "threads": model.model.session.get_session_options().intra_op_num_threads,
         "images": records,
         "skipped": skipped,
         "latency_ms": latency_summary([r["latency_ms"] for r in records]),
@@ -86,15 +84,14 @@ def infer_folder(inputs: Path, model: SegmentationModel, out: Path, batch: int =
     return summary
 
 
-def _flush(pending, model: SegmentationModel, out: Path, taken: set[str], on_progress) -> list[dict]:
+def _flush(pending, model: Segmenter, out: Path, taken: set[str], on_progress) -> list[dict]:
     if not pending:
         return []
-    predictions = model.predict([image for _, image in pending])
+    results = model([image for _, image in pending])
     records = []
-    for (path, image), prediction in zip(pending, predictions):
-        stem = safe_stem(path, taken)
-        outputs = write_outputs(out, stem, image, prediction.labels, model.output_ids, model.colors)
-        records.append(image_record(path.name, outputs, prediction, model))
+    for (path, _), result in zip(pending, results):
+        outputs = result.save(out, safe_stem(path, taken))
+        records.append(image_record(path.name, outputs, result, model))
         if on_progress:
             on_progress(1)
     return records

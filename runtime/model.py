@@ -25,14 +25,13 @@ DEFAULT_MAX_SIDE = 2048
 
 
 @dataclass
-class Prediction:
-    """Per-pixel outputs at the original image size: ``labels`` (class indices), ``confidence`` and
-    ``hierarchy`` (node indices, −1 for none); ``seconds`` is the model time for this image."""
+class Maps:
+    """Per-pixel outputs: ``labels`` (class indices), ``confidence`` and ``hierarchy`` (node
+    indices, −1 for none)."""
 
     labels: np.ndarray
     confidence: np.ndarray
     hierarchy: np.ndarray
-    seconds: float
 
 
 def session_options(threads: int, profile_prefix: str | None = None) -> ort.SessionOptions:
@@ -97,20 +96,13 @@ class SegmentationModel:
         labels, confidence, hierarchy = self.session.run(["labels", "confidence", "hierarchy"], {"image": batch})
         return labels, confidence, hierarchy, time.perf_counter() - start
 
-    def predict(self, images: list[np.ndarray]) -> list[Prediction]:
-        """Predictions at the original sizes; images of one prepared size run as one batch."""
-        prepared = [self.prepare(im) for im in images]
-        if len({p.shape for p in prepared}) != 1:
-            return [self.predict([im])[0] for im in images]
-        labels, confidence, hierarchy, seconds = self.run(np.stack(prepared))
-        per_image = seconds / len(images)
-        return [self._restore(labels[i], confidence[i], hierarchy[i], im.shape[:2], per_image) for i, im in enumerate(images)]
-
     @staticmethod
-    def _restore(labels, confidence, hierarchy, size, seconds) -> Prediction:
+    def restore(labels: np.ndarray, confidence: np.ndarray, hierarchy: np.ndarray, size: tuple[int, int]) -> Maps:
+        """One image's model outputs resized back to its original ``size`` (nearest for the label
+        and hierarchy maps, bilinear for the confidence)."""
         if labels.shape != tuple(size):
             height, width = size
             labels = cv2.resize(labels.astype(np.int32), (width, height), interpolation=cv2.INTER_NEAREST)
             hierarchy = cv2.resize(hierarchy.astype(np.int32), (width, height), interpolation=cv2.INTER_NEAREST)
             confidence = cv2.resize(confidence, (width, height), interpolation=cv2.INTER_LINEAR)
-        return Prediction(labels.astype(np.int64), confidence.astype(np.float32), hierarchy.astype(np.int64), seconds)
+        return Maps(labels.astype(np.int64), confidence.astype(np.float32), hierarchy.astype(np.int64))

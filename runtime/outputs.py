@@ -50,12 +50,10 @@ def _write(path: Path, array: np.ndarray, params: list[int]) -> None:
         data.tofile(tmp)
 
 
-def write_outputs(out: Path, stem: str, image: np.ndarray, labels: np.ndarray, output_ids: np.ndarray, colors: np.ndarray) -> dict[str, str]:
-    """Write the three files of one image; returns their names."""
+def write_outputs(out: Path, stem: str, label_ids: np.ndarray, color: np.ndarray, overlay: np.ndarray) -> dict[str, str]:
+    """Write the three files of one image (label ids; RGB colour and overlay images); returns their names."""
     names = {"labels": f"{stem}_labels.png", "color": f"{stem}_color.png", "overlay": f"{stem}_overlay.jpg"}
-    color = colors[labels]
-    overlay = cv2.addWeighted(image, 1 - OVERLAY_ALPHA, color, OVERLAY_ALPHA, 0.0)
-    _write(inside(out, names["labels"]), output_ids[labels], [cv2.IMWRITE_PNG_COMPRESSION, 3])
+    _write(inside(out, names["labels"]), label_ids, [cv2.IMWRITE_PNG_COMPRESSION, 3])
     _write(inside(out, names["color"]), cv2.cvtColor(color, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_PNG_COMPRESSION, 3])
     _write(inside(out, names["overlay"]), cv2.cvtColor(overlay, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 90])
     return names

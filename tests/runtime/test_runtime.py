@@ -40,7 +40,9 @@ def test_mixed_folder_segments_the_images_and_lists_what_it_skipped(tiny_onnx, m
     assert sorted(r["file"] for r in summary["images"]) == ["alpha.png", "deep.png", "dot.png", "gray.png", "street.png", "wide.jpg"]
     assert sorted(s["file"] for s in summary["skipped"]) == ["broken.png", "notes.txt"]
     for record in summary["images"]:
-        assert set(record) == {"file", "outputs", "size", "latency_ms", "classes", "mean_confidence", "fallback_share"}
+        assert set(record) == {"file", "outputs", "size", "latency_ms", "stages_ms", "classes", "mean_confidence", "fallback_share"}
+        assert set(record["stages_ms"]) == {"preprocess", "inference", "postprocess"}
+        assert record["latency_ms"] == pytest.approx(sum(record["stages_ms"].values()))
         labels = cv2.imread(str(out / record["outputs"]["labels"]), cv2.IMREAD_UNCHANGED)
         assert list(labels.shape) == record["size"], "predictions come back at the original size"
         assert set(np.unique(labels)) <= {0, 7, 8, 11, 12, 13, 17, 19, 20, 21, 22, 23, 24, 25, 26, 27}

@@ -1,0 +1,142 @@
+"""The Python API for integrators: ``Segmenter`` runs an exported model on arrays, ``Result`` holds
+one image's outputs with ways to draw and save them.
+
+    from topics.runtime import Segmenter
+    segmenter = Segmenter("model.onnx", threads=2)
+    result = segmenter(frame, bgr=True)          # one (H, W, 3) uint8 array, e.g. from cv2.imread
+    results = segmenter([rgb_a, rgb_b])          # a list gives a list
+    result.labels, result.label_ids, result.confidence, result.hierarchy, result.timings
+    result.overlay(); result.save("out", "frame0")
+
+Everything the model needs (classes, palette, taxonomy, resize policy) comes from its metadata; no
+torch is imported.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from topics.errors import DataError
+from topics.runtime.model import DEFAULT_MAX_SIDE, SegmentationModel
+from topics.runtime.outputs import OVERLAY_ALPHA, write_outputs
+
+
+@dataclass
+class Result:
+    """One image's outputs at its original size.
+
+    ``labels``: (H, W) int64 class indices into ``class_names``; ``label_ids``: (H, W) uint8
+    dataset label ids (Cityscapes labelIds, Mapillary v2.0 ids); ``confidence``: (H, W) float32 in
+    [0, 1]; ``hierarchy``: (H, W) int64 index of the deepest confident taxonomy node into
+    ``node_names`` (−1: none); ``timings``: seconds of ``preprocess`` (resize), ``inference``
+    (the onnxruntime run) and ``postprocess`` (resizing the maps back, label ids); ``image``: the
+    (H, W, 3) uint8 RGB input.
+    """
+
+    labels: np.ndarray
+    label_ids: np.ndarray
+    confidence: np.ndarray
+    hierarchy: np.ndarray
+    image: np.ndarray
+    timings: dict[str, float]
+    class_names: tuple[str, ...]
+    node_names: tuple[str, ...]
+    palette: np.ndarray = field(repr=False)
+
+    @property
+    def seconds(self) -> float:
+        """Total time for this image (preprocess + inference + postprocess)."""
+        return sum(self.timings.values())
+
+    def present(self) -> dict[str, float]:
+        """Share of the pixels of each class present, by class name, largest first."""
+        counts = np.bincount(self.labels.ravel(), minlength=len(self.class_names))
+        order = np.argsort(-counts, kind="stable")
+        return {self.class_names[i]: float(counts[i] / self.labels.size) for i in order if counts[i]}
+
+    def colorize(self) -> np.ndarray:
+        """(H, W, 3) uint8 RGB: every pixel in its class's palette colour."""
+        return self.palette[self.labels]
+
+    def overlay(self, alpha: float = OVERLAY_ALPHA) -> np.ndarray:
+        """(H, W, 3) uint8 RGB: the palette blended over the image with weight ``alpha``."""
+        return cv2.addWeighted(self.image, 1 - alpha, self.colorize(), alpha, 0.0)
+
+    def save(self, folder: str | Path, stem: str = "image") -> dict[str, str]:
+        """Write STEM_labels.png (label ids), STEM_color.png and STEM_overlay.jpg into ``folder``
+        (created if needed; each file written to a temporary name and renamed). Returns the names."""
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        return write_outputs(folder, stem, self.label_ids, self.colorize(), self.overlay())
+
+
+class Segmenter:
+    """An exported topics model, ready to segment arrays.
+
+    ``threads``: onnxruntime intra-op threads; ``warmup``: runs on a blank image at load time, so
+    that the first real image is not the slow one; ``max_side``: dynamic models scale longer sides
+    down to this first. Raises ``MetadataError`` for a file that is not a topics export.
+    """
+
+    def __init__(self, path: str | Path, *, threads: int = 2, warmup: int = 1, max_side: int = DEFAULT_MAX_SIDE) -> None:
+        self.model = SegmentationModel(path, threads, max_side)
+        meta = self.model.metadata
+        self.class_names = tuple(c.name for c in meta.classes)
+        self.node_names = tuple(n.name for n in meta.nodes)
+        height, width = self.model.static_size or meta.training_input
+        for _ in range(warmup):
+            self(np.zeros((height, width, 3), np.uint8))
+
+    @property
+    def metadata(self):
+        return self.model.metadata
+
+    def __call__(self, images: np.ndarray | Sequence[np.ndarray], *, bgr: bool = False) -> Result | list[Result]:
+        """Segment one (H, W, 3) uint8 image (RGB, or BGR with ``bgr=True``) or a list of them;
+        returns a ``Result`` or a list. Images of one size run as one batch."""
+        if isinstance(images, np.ndarray) and images.ndim != 4:
+            return self._segment([images], bgr)[0]
+        batch = list(images)
+        if not batch:
+            return []
+        return self._segment(batch, bgr)
+
+    def _segment(self, images: list[np.ndarray], bgr: bool) -> list[Result]:
+        rgb = [_checked(image, i, bgr) for i, image in enumerate(images)]
+        start = time.perf_counter()
+        prepared = [self.model.prepare(image) for image in rgb]
+        if len({p.shape for p in prepared}) != 1:
+            return [self._segment([image], False)[0] for image in rgb]
+        preprocess = (time.perf_counter() - start) / len(rgb)
+        labels, confidence, hierarchy, inference = self.model.run(np.stack(prepared))
+        results = []
+        for i, image in enumerate(rgb):
+            start = time.perf_counter()
+            restored = self.model.restore(labels[i], confidence[i], hierarchy[i], image.shape[:2])
+            label_ids = self.model.output_ids[restored.labels]
+            timings = {"preprocess": preprocess, "inference": inference / len(rgb), "postprocess": time.perf_counter() - start}
+            results.append(Result(restored.labels, label_ids, restored.confidence, restored.hierarchy, image, timings,
+                                  self.class_names, self.node_names, self.model.colors))
+        return results
+
+
+def _checked(image: object, index: int, bgr: bool) -> np.ndarray:
+    """``image`` as a contiguous (H, W, 3) uint8 RGB array, or one clear ``DataError``."""
+    where = f"image {index}"
+    if not isinstance(image, np.ndarray):
+        raise DataError(f"{where}: expected a numpy array of shape (H, W, 3), got {type(image).__name__}")
+    if image.dtype != np.uint8:
+        raise DataError(f"{where}: expected dtype uint8 (0..255), got {image.dtype}; convert floats with (x * 255).round().astype(np.uint8)")
+    if image.ndim != 3 or image.shape[2] != 3:
+        raise DataError(f"{where}: expected shape (H, W, 3) with 3 colour channels, got {image.shape}")
+    if min(image.shape[:2]) < 1:
+        raise DataError(f"{where}: empty image of shape {image.shape}")
+    if bgr:
+        return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+    return np.ascontiguousarray(image)
