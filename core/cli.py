@@ -65,6 +65,26 @@ def _is_usage_error(exc: Exception) -> bool:
     return callable(getattr(exc, "format_message", None)) and isinstance(getattr(exc, "exit_code", None), int)
 
 
+def toolkit_version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("topics")
+    except PackageNotFoundError:
+        return "unknown (not installed)"
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        print(f"topics {toolkit_version()}")
+        raise typer.Exit(0)
+
+
+def version_option():
+    """The ``--version`` option every tool's command takes (print the toolkit version and exit)."""
+    return typer.Option(False, "--version", callback=_print_version, is_eager=True, help="Print the toolkit version and exit.")
+
+
 def parse_size(text: str, option: str) -> tuple[int, int]:
     """'HxW' -> (height, width); ``ConfigError`` naming ``option`` otherwise."""
     from topics.errors import ConfigError

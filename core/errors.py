@@ -15,6 +15,7 @@ class ExitCode(IntEnum):
     UNEXPECTED = 1
     USAGE = 2  # bad command line, config, or input file
     CHECK_FAILED = 3  # a parity, threshold or numerical check failed
+    PARTIAL = 4  # done, but some inputs were skipped (listed in the command's summary)
 
 
 class TopicsError(Exception):

@@ -46,10 +46,26 @@ def read_image(path: str | Path) -> np.ndarray:
     path = Path(path)
     image_size(path)
     data = np.fromfile(path, dtype=np.uint8)  # works for any file name; cv2.imread does not
+    undecodable = DataError(f"{path}: cannot decode image (corrupt, truncated or unsupported format)")
+    if data[:8].tobytes() == PNG_SIGNATURE and not _png_is_intact(path):
+        raise undecodable  # checked first: libpng would print its own error line to stderr
     image = cv2.imdecode(data, cv2.IMREAD_UNCHANGED)
     if image is None:
-        raise DataError(f"{path}: cannot decode image (corrupt, truncated or unsupported format)")
+        raise undecodable
     return to_rgb8(image, path)
+
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def _png_is_intact(path: Path) -> bool:
+    """Pillow's structural check of a PNG: every chunk's CRC and the file's end are present."""
+    try:
+        with Image.open(path) as img:
+            img.verify()
+    except (OSError, ValueError, SyntaxError):
+        return False
+    return True
 
 
 def to_rgb8(image: np.ndarray, path: str | Path = "<array>") -> np.ndarray:

@@ -9,9 +9,14 @@ from typing import Optional
 
 import typer
 
-from topics.cli import make_app, run_app
+from topics.cli import make_app, run_app, version_option
 
 app = make_app("Datasets: generate the synthetic street scenes, report class statistics and difficulty.")
+
+
+@app.callback()
+def _options(version: bool = version_option()) -> None:
+    """Datasets: generate the synthetic street scenes, report class statistics and difficulty."""
 
 
 @app.command()

@@ -8,7 +8,7 @@ from typing import Optional
 
 import typer
 
-from topics.cli import make_app, parse_size, run_app
+from topics.cli import make_app, parse_size, run_app, version_option
 
 app = make_app("Export a checkpoint to ONNX (standard ops only), gated on parity with PyTorch.")
 
@@ -25,6 +25,7 @@ def export(
     calib: Optional[Path] = typer.Option(None, help="Folder of calibration images (or a dataset) for --int8."),
     calib_images: int = typer.Option(32, help="Calibration images used for --int8."),
     json_path: Optional[Path] = typer.Option(None, "--json", help="Write the export report as JSON."),
+    version: bool = version_option(),
 ) -> None:
     """Export, check parity against PyTorch, and write the model (and its INT8 copy)."""
     from topics.errors import ConfigError

@@ -8,55 +8,74 @@ from typing import Optional
 
 import typer
 
-from topics.cli import make_app, parse_size, run_app
+from topics.cli import make_app, parse_size, run_app, version_option
 
 infer_app = make_app("Segment images with an exported model (onnxruntime, CPU).")
 bench_app = make_app("Measure the latency of an exported model (onnxruntime, CPU).")
 
+MAX_BENCH_SIDE = 8192
+
 
 @infer_app.command()
 def infer(
-    images: Path = typer.Argument(..., help="An image or a folder of images."),
+    inputs: list[str] = typer.Argument(..., help="Images, folders, glob patterns, video files or camera indices (e.g. 0)."),
     model: Path = typer.Option(..., help="An ONNX model written by topics-export."),
     out: Path = typer.Option(..., help="Output folder: NAME_labels.png, NAME_color.png, NAME_overlay.jpg, summary.json."),
-    threads: int = typer.Option(2, help="onnxruntime intra-op threads."),
+    threads: int = typer.Option(2, help="onnxruntime intra-op threads (0: all physical cores)."),
     batch: int = typer.Option(1, help="Images per run (images of one size)."),
     max_side: int = typer.Option(2048, help="Dynamic models: longer image sides above this are scaled down first."),
-    recursive: bool = typer.Option(False, help="Also take the images in subfolders."),
+    recursive: bool = typer.Option(False, help="Also take the images in subfolders; OUT mirrors the folder tree."),
+    every: int = typer.Option(1, help="Videos and cameras: segment every N-th frame."),
+    frames: Optional[int] = typer.Option(None, help="Videos and cameras: stop after this many segmented frames."),
+    version: bool = version_option(),
 ) -> None:
-    """Write label, colour and overlay images and summary.json; exit code 2 when files were skipped."""
+    """Segment images and videos; write label, colour and overlay images and summary.json.
+
+    Exit code 0: everything segmented; 4: done, but some inputs were skipped (listed); 2: nothing
+    could be segmented, or a bad option."""
     from tqdm import tqdm
 
-    from topics.errors import ConfigError, ExitCode
-    from topics.runtime.infer import infer_folder, list_inputs
+    from topics.errors import ConfigError, DataError, ExitCode
+    from topics.runtime.infer import infer_sources
     from topics.runtime.segmenter import Segmenter
+    from topics.runtime.sources import collect_sources
+    from topics.threads import resolve_threads
 
-    if batch < 1 or threads < 1 or max_side < 32:
-        raise ConfigError("--batch and --threads must be >= 1 and --max-side >= 32")
-    loaded = Segmenter(model, threads=threads, max_side=max_side)
-    total = len(list_inputs(images, recursive))
-    with tqdm(total=total, desc="segmenting", unit="img", leave=False, disable=None) as bar:
-        summary = infer_folder(images, loaded, out, batch, on_progress=bar.update, recursive=recursive)
+    if batch < 1 or max_side < 32 or every < 1 or (frames is not None and frames < 1):
+        raise ConfigError("--batch, --every and --frames must be >= 1 and --max-side >= 32")
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {out} is a file; give a folder (it is created if missing)")
+    sources = collect_sources(inputs, recursive)
+    loaded = Segmenter(model, threads=resolve_threads(threads), max_side=max_side)
+    with tqdm(total=len(sources.images) or None, desc="segmenting", unit="img", leave=False, disable=None) as bar:
+        summary = infer_sources(sources, loaded, out, batch, on_progress=bar.update, every=every, max_frames=frames)
     lat = summary["latency_ms"]
-    typer.echo(f"{len(summary['images'])} images segmented into {out}"
-               + (f" (latency p50 {lat['p50']:.1f} ms, p90 {lat['p90']:.1f} ms, p99 {lat['p99']:.1f} ms)" if lat["count"] else ""))
+    done = len(summary["images"]) + sum(len(v["frames"]) for v in summary["videos"])
+    what = f"{len(summary['images'])} images" + (f" and {done - len(summary['images'])} video frames" if summary["videos"] else "")
+    typer.echo(f"{what} segmented into {out}"
+               + (f" (latency p50 {lat['p50']:.1f} ms, p90 {lat['p90']:.1f} ms, p99 {lat['p99']:.1f} ms)" if lat["count"] else "")
+               + (f"; {len(summary['ignored'])} files without an image or video extension ignored" if summary["ignored"] else ""))
     if summary["skipped"]:
         for entry in summary["skipped"]:
             typer.echo(f"skipped: {entry['reason']}", err=True)
-        typer.echo(f"error: {len(summary['skipped'])} of {total} files could not be read (listed in summary.json)", err=True)
-        raise typer.Exit(int(ExitCode.USAGE))
+        if not done:
+            raise DataError(f"none of the {len(summary['skipped'])} inputs could be read (listed in summary.json)")
+        typer.echo(f"warning: {len(summary['skipped'])} of {len(summary['skipped']) + len(summary['images']) + len(summary['videos'])} "
+                   "inputs could not be read (listed in summary.json)", err=True)
+        raise typer.Exit(int(ExitCode.PARTIAL))
 
 
 @bench_app.command()
 def bench(
     model: Path = typer.Argument(..., help="An ONNX model written by topics-export."),
-    threads: int = typer.Option(2, help="onnxruntime intra-op threads."),
+    threads: int = typer.Option(2, help="onnxruntime intra-op threads (0: all physical cores)."),
     runs: int = typer.Option(20, help="Timed runs after the warm-up."),
     warmup: int = typer.Option(3, help="Untimed runs before timing."),
     size: Optional[str] = typer.Option(None, help="Input HxW (dynamic models; default 256x512)."),
     batch: int = typer.Option(1, help="Images per run."),
     profile_runs: int = typer.Option(5, help="Runs under the profiler for the breakdown (0: none)."),
     json_path: Optional[Path] = typer.Option(None, "--json", help="Write the report as JSON."),
+    version: bool = version_option(),
 ) -> None:
     """Session creation, first run, steady-state percentiles, throughput and a profile breakdown."""
     from topics.errors import ConfigError
@@ -64,9 +83,17 @@ def bench(
     from topics.runtime.bench import benchmark_model
     from topics.runtime.report import format_bench
 
-    if runs < 1 or warmup < 0 or batch < 1 or threads < 1 or profile_runs < 0:
-        raise ConfigError("--runs, --batch and --threads must be >= 1; --warmup and --profile-runs >= 0")
-    report = benchmark_model(model, threads, runs, warmup, parse_size(size, "--size") if size else None, batch, profile_runs)
+    from topics.runtime.model import MIN_SIDE
+    from topics.threads import resolve_threads
+
+    if runs < 1 or warmup < 0 or batch < 1 or profile_runs < 0:
+        raise ConfigError("--runs and --batch must be >= 1; --warmup and --profile-runs >= 0")
+    shape = parse_size(size, "--size") if size else None
+    if shape is not None and not (MIN_SIDE <= min(shape) and max(shape) <= MAX_BENCH_SIDE):
+        raise ConfigError(f"--size {size}: both sides must be in {MIN_SIDE}..{MAX_BENCH_SIDE} (the runtime scales smaller images up to {MIN_SIDE})")
+    if json_path is not None and json_path.is_dir():
+        raise ConfigError(f"--json {json_path} is a folder; give a file name")
+    report = benchmark_model(model, resolve_threads(threads), runs, warmup, shape, batch, profile_runs)
     typer.echo(format_bench(report))
     if json_path:
         atomic_write_text(json_path, json.dumps(report, indent=1))

@@ -1,17 +1,18 @@
 """What ``topics-infer`` writes per image, and how output names are made safe.
 
 Per input image NAME: ``NAME_labels.png`` (8-bit dataset label ids), ``NAME_color.png`` (the class
-palette) and ``NAME_overlay.jpg`` (the palette blended over the image). NAME is the input's file
-stem reduced to letters, digits, ``.``, ``_`` and ``-`` (anything else, including bytes that are
-not UTF-8, becomes ``_``), never empty and never starting with a dot; repeated names get ``-2``,
-``-3``... Every path is checked to stay inside the output folder, and every file is written to a
-temporary name and renamed, so a crash leaves no half-written file.
+palette) and ``NAME_overlay.jpg`` (the palette blended over the image). Every part of NAME (the
+input's stem, and its subfolders under ``--recursive``) keeps its letters and digits in any
+script, ``.``, ``_`` and ``-``; anything else (spaces, punctuation, bytes that are not UTF-8)
+becomes ``_``; a part is never empty and never starts with a dot; a name already taken in its
+folder gets ``-2``, ``-3``... Every path is checked to stay inside the output folder, and every
+file is written to a temporary name and renamed, so a crash leaves no half-written file.
 """
 
 from __future__ import annotations
 
 import re
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 
 import cv2
 import numpy as np
@@ -19,19 +20,33 @@ import numpy as np
 from topics.errors import DataError
 from topics.files import atomic_path
 
-_UNSAFE = re.compile(r"[^A-Za-z0-9._-]")
+_UNSAFE = re.compile(r"[^\w.-]")  # \w: letters and digits of any script, and _
 OVERLAY_ALPHA = 0.5
 
 
-def safe_stem(path: Path, taken: set[str]) -> str:
-    """A file-name stem that is safe in any folder and not yet in ``taken`` (which it joins)."""
-    stem = _UNSAFE.sub("_", path.stem).lstrip(".") or "image"
-    stem = stem[:120]
-    name, k = stem, 2
-    while name in taken:
-        name, k = f"{stem}-{k}", k + 1
-    taken.add(name)
-    return name
+def safe_part(text: str) -> str:
+    """One path part made safe: see the module docstring."""
+    return (_UNSAFE.sub("_", text).lstrip(".") or "image")[:120]
+
+
+class OutputNames:
+    """Hands out output locations under ``root``: ``claim(name)`` for an input named by a relative
+    path (subfolders, then the stem) returns its folder (created) and a stem not yet taken there."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = root
+        self._taken: dict[Path, set[str]] = {root: {"summary"}}
+
+    def claim(self, name: PurePosixPath) -> tuple[Path, str]:
+        folder = self.root.joinpath(*(safe_part(part) for part in name.parts[:-1]))
+        folder.mkdir(parents=True, exist_ok=True)
+        taken = self._taken.setdefault(folder, set())
+        stem = base = safe_part(name.name)
+        k = 2
+        while stem in taken:
+            stem, k = f"{base}-{k}", k + 1
+        taken.add(stem)
+        return folder, stem
 
 
 def inside(out: Path, name: str) -> Path:
@@ -50,10 +65,15 @@ def _write(path: Path, array: np.ndarray, params: list[int]) -> None:
         data.tofile(tmp)
 
 
+def write_label_ids(path: Path, label_ids: np.ndarray) -> None:
+    """An 8-bit PNG of dataset label ids, written atomically."""
+    _write(path, label_ids, [cv2.IMWRITE_PNG_COMPRESSION, 3])
+
+
 def write_outputs(out: Path, stem: str, label_ids: np.ndarray, color: np.ndarray, overlay: np.ndarray) -> dict[str, str]:
     """Write the three files of one image (label ids; RGB colour and overlay images); returns their names."""
     names = {"labels": f"{stem}_labels.png", "color": f"{stem}_color.png", "overlay": f"{stem}_overlay.jpg"}
-    _write(inside(out, names["labels"]), label_ids, [cv2.IMWRITE_PNG_COMPRESSION, 3])
+    write_label_ids(inside(out, names["labels"]), label_ids)
     _write(inside(out, names["color"]), cv2.cvtColor(color, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_PNG_COMPRESSION, 3])
     _write(inside(out, names["overlay"]), cv2.cvtColor(overlay, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 90])
     return names

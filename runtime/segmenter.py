@@ -5,6 +5,7 @@ one image's outputs with ways to draw and save them.
     segmenter = Segmenter("model.onnx", threads=2)
     result = segmenter(frame, bgr=True)          # one (H, W, 3) uint8 array, e.g. from cv2.imread
     results = segmenter([rgb_a, rgb_b])          # a list gives a list
+    for index, result in segmenter.stream("drive.mp4", every=2):   # or a camera index: stream(0)
     result.labels, result.label_ids, result.confidence, result.hierarchy, result.timings
     result.overlay(); result.save("out", "frame0")
 
@@ -15,9 +16,9 @@ torch is imported.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 
 import cv2
 import numpy as np
@@ -25,6 +26,7 @@ import numpy as np
 from topics.errors import DataError
 from topics.runtime.model import DEFAULT_MAX_SIDE, SegmentationModel
 from topics.runtime.outputs import OVERLAY_ALPHA, write_outputs
+from topics.runtime.sources import VideoSource, read_frames
 
 
 @dataclass
@@ -106,6 +108,18 @@ class Segmenter:
         if not batch:
             return []
         return self._segment(batch, bgr)
+
+    def stream(self, source: str | Path | int, *, every: int = 1, limit: int | None = None) -> Iterator[tuple[int, Result]]:
+        """Segment a video file (a path) or a camera (an OpenCV device index) frame by frame:
+        yields (frame index, Result) for every ``every``-th frame, at most ``limit`` of them; each
+        result's ``timings`` are that frame's latency."""
+        video = VideoSource(PurePosixPath("camera"), camera=source) if isinstance(source, int) else VideoSource(PurePosixPath("video"), path=Path(source))
+        capture = video.open()
+        try:
+            for index, frame in read_frames(capture, every, limit):
+                yield index, self(frame, bgr=True)
+        finally:
+            capture.release()
 
     def _segment(self, images: list[np.ndarray], bgr: bool) -> list[Result]:
         rgb = [_checked(image, i, bgr) for i, image in enumerate(images)]

@@ -327,8 +327,8 @@ CASES: dict[str, tuple[object, Callable, str]] = {
     "infer: model is not ONNX": (infer_app, infer_model_not_onnx, "m.onnx: not a readable ONNX model"),
     "infer: ONNX model not ours": (infer_app, infer_foreign_model, "not a topics model"),
     "infer: broken metadata": (infer_app, infer_broken_metadata, "'topics.nodes' is not valid JSON"),
-    "infer: missing input": (infer_app, infer_missing_images, "no such image or folder"),
-    "infer: only unreadable files": (infer_app, infer_only_unreadable, "3 of 3 files could not be read"),
+    "infer: missing input": (infer_app, infer_missing_images, "no such image, video or folder"),
+    "infer: only unreadable files": (infer_app, infer_only_unreadable, "none of the 2 inputs could be read"),
     "bench: malformed --size": (bench_app, bench_bad_size, "--size must look like HxW"),
     "bench: missing model": (bench_app, bench_missing_model, "no such model file"),
 }
@@ -368,5 +368,5 @@ def test_json_reports_of_skipped_files_name_each_file(tiny_onnx, tmp_path):
     cv2.imwrite(str(folder / "ok.png"), np.zeros((32, 64, 3), np.uint8))
     code = run_app(infer_app, [str(folder), "--model", str(tiny_onnx), "--out", str(tmp_path / "out")])
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert code == 2 and [s["file"] for s in summary["skipped"]] == ["zero.png"]
+    assert code == 4 and [s["file"] for s in summary["skipped"]] == ["zero.png"]
     assert [r["file"] for r in summary["images"]] == ["ok.png"]

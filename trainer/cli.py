@@ -14,7 +14,7 @@ from typing import Optional
 
 import typer
 
-from topics.cli import make_app, parse_size, run_app
+from topics.cli import make_app, parse_size, run_app, version_option
 
 train_app = make_app("Train the steps of a class-incremental protocol; one checkpoint per step.")
 eval_app = make_app("Evaluate a checkpoint on a split of a dataset.")
@@ -103,6 +103,7 @@ def train(
     config: Optional[Path] = typer.Option(None, help="Preset TOML file (explicit options override it)."),
     dry_run: bool = typer.Option(False, help="Print the resolved configuration and exit."),
     json_path: Optional[Path] = typer.Option(None, "--json", help="Also write the metrics here."),
+    version: bool = version_option(),
 ) -> None:
     """Train TOPICS (or a baseline) on the steps of a protocol and print the per-step table."""
     from topics.config import config_to_dict
@@ -144,6 +145,7 @@ def evaluate(
     data: Path = typer.Option(..., help="Dataset folder."),
     split: str = typer.Option("val", help="Split to evaluate: val (default), train or test."),
     json_path: Optional[Path] = typer.Option(None, "--json", help="Also write the metrics here."),
+    version: bool = version_option(),
 ) -> None:
     """Per-class IoU and the base / novel / all mIoU of a checkpoint."""
     from topics.files import atomic_write_text

@@ -34,11 +34,14 @@ def mixed_folder(tmp_path):
 def test_mixed_folder_segments_the_images_and_lists_what_it_skipped(tiny_onnx, mixed_folder, tmp_path, run_cli):
     out = tmp_path / "out"
     code, stdout, err = run_cli(infer_app, [str(mixed_folder), "--model", str(tiny_onnx), "--out", str(out)])
-    assert code == 2, "skipped files make the exit code say so"
-    assert "2 of 8 files could not be read" in err
+    assert code == 4, "a skipped file makes the exit code say so"
+    assert "1 of 7 inputs could not be read" in err
+    assert err.count("broken.png") == 1, "each skipped file is reported once"
+    assert "notes.txt" not in err and "1 files without an image or video extension ignored" in stdout
     summary = json.loads((out / "summary.json").read_text())
     assert sorted(r["file"] for r in summary["images"]) == ["alpha.png", "deep.png", "dot.png", "gray.png", "street.png", "wide.jpg"]
-    assert sorted(s["file"] for s in summary["skipped"]) == ["broken.png", "notes.txt"]
+    assert [s["file"] for s in summary["skipped"]] == ["broken.png"]
+    assert [Path(p).name for p in summary["ignored"]] == ["notes.txt"]
     for record in summary["images"]:
         assert set(record) == {"file", "outputs", "size", "latency_ms", "stages_ms", "classes", "mean_confidence", "fallback_share"}
         assert set(record["stages_ms"]) == {"preprocess", "inference", "postprocess"}
