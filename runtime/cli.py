@@ -20,13 +20,14 @@ MAX_BENCH_SIDE = 8192
 def infer(
     inputs: list[str] = typer.Argument(..., help="Images, folders, glob patterns, video files or camera indices (e.g. 0)."),
     model: Path = typer.Option(..., help="An ONNX model written by topics-export."),
-    out: Path = typer.Option(..., help="Output folder: NAME_labels.png, NAME_color.png, NAME_overlay.jpg, summary.json."),
+    out: Path = typer.Option(..., help="Output folder: NAME_labels/_color/_overlay/_hierarchy/_confidence images, summary.json."),
     threads: int = typer.Option(2, help="onnxruntime intra-op threads (0: all physical cores)."),
     batch: int = typer.Option(1, help="Images per run (images of one size)."),
     max_side: int = typer.Option(2048, help="Dynamic models: longer image sides above this are scaled down first."),
     recursive: bool = typer.Option(False, help="Also take the images in subfolders; OUT mirrors the folder tree."),
     every: int = typer.Option(1, help="Videos and cameras: segment every N-th frame."),
     frames: Optional[int] = typer.Option(None, help="Videos and cameras: stop after this many segmented frames."),
+    legend: bool = typer.Option(False, help="Add a legend of the classes present to the colour, overlay and hierarchy images."),
     version: bool = version_option(),
 ) -> None:
     """Segment images and videos; write label, colour and overlay images and summary.json.
@@ -48,7 +49,7 @@ def infer(
     sources = collect_sources(inputs, recursive)
     loaded = Segmenter(model, threads=resolve_threads(threads), max_side=max_side)
     with tqdm(total=len(sources.images) or None, desc="segmenting", unit="img", leave=False, disable=None) as bar:
-        summary = infer_sources(sources, loaded, out, batch, on_progress=bar.update, every=every, max_frames=frames)
+        summary = infer_sources(sources, loaded, out, batch, on_progress=bar.update, every=every, max_frames=frames, legend=legend)
     lat = summary["latency_ms"]
     done = len(summary["images"]) + sum(len(v["frames"]) for v in summary["videos"])
     what = f"{len(summary['images'])} images" + (f" and {done - len(summary['images'])} video frames" if summary["videos"] else "")

@@ -1,6 +1,7 @@
 """``infer_sources``: a model over images, folders, videos and cameras, with outputs and a JSON summary.
 
-Images: NAME_labels.png, NAME_color.png and NAME_overlay.jpg, where NAME is the image's path
+Images: NAME_labels.png, NAME_color.png, NAME_overlay.jpg, NAME_hierarchy.png and
+NAME_confidence.png (see ``topics.runtime.outputs``), where NAME is the image's path
 inside its folder input (``--recursive`` mirrors subfolders in OUT) or its stem. Videos and
 cameras: NAME_overlay.mp4 (the overlay of every segmented frame) and NAME/frameNNNNNN_labels.png
 per segmented frame. Files that cannot be read (corrupt, truncated, not an image, too large) are
@@ -43,7 +44,7 @@ def image_record(name: str, outputs: dict, result: Result, segmenter: Segmenter)
 
 
 def infer_sources(sources: Sources, model: Segmenter, out: Path, batch: int = 1, on_progress: Progress | None = None,
-                  every: int = 1, max_frames: int | None = None) -> dict:
+                  every: int = 1, max_frames: int | None = None, legend: bool = False) -> dict:
     """Run ``model`` on every source; write the outputs and ``out/summary.json``."""
     if out.exists() and not out.is_dir():
         raise DataError(f"{out}: --out is a file; give a folder (it is created if missing)")
@@ -60,9 +61,9 @@ def infer_sources(sources: Sources, model: Segmenter, out: Path, batch: int = 1,
                 on_progress(1)
             continue
         if len(pending) == batch:
-            records += _flush(pending, model, names, on_progress)
+            records += _flush(pending, model, names, on_progress, legend)
             pending = []
-    records += _flush(pending, model, names, on_progress)
+    records += _flush(pending, model, names, on_progress, legend)
     videos = []
     for video in sources.videos:
         try:
@@ -83,14 +84,15 @@ def infer_sources(sources: Sources, model: Segmenter, out: Path, batch: int = 1,
     return summary
 
 
-def _flush(pending: list[tuple[ImageSource, object]], model: Segmenter, names: OutputNames, on_progress: Progress | None) -> list[dict]:
+def _flush(pending: list[tuple[ImageSource, object]], model: Segmenter, names: OutputNames, on_progress: Progress | None,
+           legend: bool) -> list[dict]:
     if not pending:
         return []
     results = model([image for _, image in pending])
     records = []
     for (source, _), result in zip(pending, results):
         folder, stem = names.claim(source.name)
-        outputs = result.save(folder, stem)
+        outputs = result.save(folder, stem, legend)
         relative = folder.relative_to(names.root)
         records.append(image_record(source.text, {k: str(relative / v) for k, v in outputs.items()}, result, model))
         if on_progress:

@@ -1,7 +1,8 @@
 """What ``topics-infer`` writes per image, and how output names are made safe.
 
 Per input image NAME: ``NAME_labels.png`` (8-bit dataset label ids), ``NAME_color.png`` (the class
-palette) and ``NAME_overlay.jpg`` (the palette blended over the image). Every part of NAME (the
+palette), ``NAME_overlay.jpg`` (the palette blended over the image), ``NAME_hierarchy.png`` (the
+deepest confident taxonomy node) and ``NAME_confidence.png`` (a heat map of the confidence). Every part of NAME (the
 input's stem, and its subfolders under ``--recursive``) keeps its letters and digits in any
 script, ``.``, ``_`` and ``-``; anything else (spaces, punctuation, bytes that are not UTF-8)
 becomes ``_``; a part is never empty and never starts with a dot; a name already taken in its
@@ -70,10 +71,14 @@ def write_label_ids(path: Path, label_ids: np.ndarray) -> None:
     _write(path, label_ids, [cv2.IMWRITE_PNG_COMPRESSION, 3])
 
 
-def write_outputs(out: Path, stem: str, label_ids: np.ndarray, color: np.ndarray, overlay: np.ndarray) -> dict[str, str]:
-    """Write the three files of one image (label ids; RGB colour and overlay images); returns their names."""
-    names = {"labels": f"{stem}_labels.png", "color": f"{stem}_color.png", "overlay": f"{stem}_overlay.jpg"}
+PICTURE_FILES = {"color": "_color.png", "overlay": "_overlay.jpg", "hierarchy": "_hierarchy.png", "confidence": "_confidence.png"}
+
+
+def write_outputs(out: Path, stem: str, label_ids: np.ndarray, pictures: dict[str, np.ndarray]) -> dict[str, str]:
+    """Write one image's label ids and its RGB ``pictures`` (keys of ``PICTURE_FILES``); returns their names."""
+    names = {"labels": f"{stem}_labels.png"} | {kind: stem + PICTURE_FILES[kind] for kind in pictures}
     write_label_ids(inside(out, names["labels"]), label_ids)
-    _write(inside(out, names["color"]), cv2.cvtColor(color, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_PNG_COMPRESSION, 3])
-    _write(inside(out, names["overlay"]), cv2.cvtColor(overlay, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 90])
+    for kind, picture in pictures.items():
+        quality = [cv2.IMWRITE_JPEG_QUALITY, 90] if names[kind].endswith(".jpg") else [cv2.IMWRITE_PNG_COMPRESSION, 3]
+        _write(inside(out, names[kind]), cv2.cvtColor(picture, cv2.COLOR_RGB2BGR), quality)
     return names

@@ -26,6 +26,7 @@ import numpy as np
 from topics.errors import DataError
 from topics.runtime.model import DEFAULT_MAX_SIDE, SegmentationModel
 from topics.runtime.outputs import OVERLAY_ALPHA, write_outputs
+from topics.runtime.pictures import NO_NODE_COLOR, confidence_map, hierarchy_map, node_colors, with_colorbar, with_legend
 from topics.runtime.sources import VideoSource, read_frames
 
 
@@ -50,6 +51,7 @@ class Result:
     class_names: tuple[str, ...]
     node_names: tuple[str, ...]
     palette: np.ndarray = field(repr=False)
+    node_palette: np.ndarray = field(repr=False)
 
     @property
     def seconds(self) -> float:
@@ -70,12 +72,40 @@ class Result:
         """(H, W, 3) uint8 RGB: the palette blended over the image with weight ``alpha``."""
         return cv2.addWeighted(self.image, 1 - alpha, self.colorize(), alpha, 0.0)
 
-    def save(self, folder: str | Path, stem: str = "image") -> dict[str, str]:
-        """Write STEM_labels.png (label ids), STEM_color.png and STEM_overlay.jpg into ``folder``
-        (created if needed; each file written to a temporary name and renamed). Returns the names."""
+    def hierarchy_map(self) -> np.ndarray:
+        """(H, W, 3) uint8 RGB: each pixel in the colour of its deepest confident taxonomy node
+        (internal nodes: the mean of their children's colours; no node: black)."""
+        return hierarchy_map(self.hierarchy, self.node_palette)
+
+    def confidence_map(self) -> np.ndarray:
+        """(H, W, 3) uint8 RGB heat map of ``confidence`` (viridis: dark blue 0 → yellow 1)."""
+        return confidence_map(self.confidence)
+
+    def legend(self, image: np.ndarray, of: str = "classes") -> np.ndarray:
+        """``image`` with a legend panel on its right listing the classes present (``of="nodes"``:
+        the taxonomy nodes of the hierarchy map) with their colours and pixel shares."""
+        if of == "nodes":
+            counts = np.bincount(self.hierarchy.ravel() + 1, minlength=len(self.node_names) + 1)
+            names, colors = ("(none)",) + self.node_names, np.vstack([[NO_NODE_COLOR], self.node_palette])
+        else:
+            counts = np.bincount(self.labels.ravel(), minlength=len(self.class_names))
+            names, colors = self.class_names, self.palette
+        share = counts / max(1, counts.sum())
+        return with_legend(image, [(names[i], tuple(int(c) for c in colors[i]), float(share[i])) for i in np.flatnonzero(counts)])
+
+    def save(self, folder: str | Path, stem: str = "image", legend: bool = False) -> dict[str, str]:
+        """Write STEM_labels.png (label ids), STEM_color.png, STEM_overlay.jpg, STEM_hierarchy.png
+        and STEM_confidence.png into ``folder`` (created if needed; each file written to a
+        temporary name and renamed); ``legend`` adds a legend panel to the colour, overlay and
+        hierarchy pictures and the colour scale to the confidence map. Returns the names."""
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
-        return write_outputs(folder, stem, self.label_ids, self.colorize(), self.overlay())
+        pictures = {"color": self.colorize(), "overlay": self.overlay(), "hierarchy": self.hierarchy_map()}
+        confidence = self.confidence_map()
+        if legend:
+            pictures = {kind: self.legend(image, "nodes" if kind == "hierarchy" else "classes") for kind, image in pictures.items()}
+            confidence = with_colorbar(confidence)
+        return write_outputs(folder, stem, self.label_ids, {**pictures, "confidence": confidence})
 
 
 class Segmenter:
@@ -91,6 +121,7 @@ class Segmenter:
         meta = self.model.metadata
         self.class_names = tuple(c.name for c in meta.classes)
         self.node_names = tuple(n.name for n in meta.nodes)
+        self.node_palette = node_colors(meta)
         height, width = self.model.static_size or meta.training_input
         for _ in range(warmup):
             self(np.zeros((height, width, 3), np.uint8))
@@ -136,7 +167,7 @@ class Segmenter:
             label_ids = self.model.output_ids[restored.labels]
             timings = {"preprocess": preprocess, "inference": inference / len(rgb), "postprocess": time.perf_counter() - start}
             results.append(Result(restored.labels, label_ids, restored.confidence, restored.hierarchy, image, timings,
-                                  self.class_names, self.node_names, self.model.colors))
+                                  self.class_names, self.node_names, self.model.colors, self.node_palette))
         return results
 
 

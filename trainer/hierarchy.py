@@ -126,31 +126,36 @@ class _DescendantMax(torch.autograd.Function):
     def backward(ctx, grad: Tensor) -> tuple[Tensor, None]:
         h = ctx.h
         z, high = ctx.saved_tensors
-        width = z.shape[1]
-        reaching = h.level(grad, 0)
-        grads = []
-        for d in range(h.num_levels - 1):
-            own = h.level(z, d) == h.level(high, d)
-            grads.append(torch.where(own, reaching, 0.0))
-            index = _parent_index(h, d + 1, width)
-            below_high = h.level(high, d + 1)
-            candidate = below_high == h.level(high, d).gather(0, index)
-            candidate &= ~own.gather(0, index)
-            reaching = h.level(grad, d + 1) + torch.where(_first_per_parent(candidate, index, own.shape), reaching.gather(0, index), 0.0)
-        grads.append(reaching)
-        return torch.cat(grads), None
+        top = h.level_starts[1]
+        parents = _parent_rows(h)  # (C − n_1,) the parent row of every row below level 1
+        own = z == high
+        # a child takes its parent's gradient when it holds the parent's maximum and the parent does not
+        passes = (high[top:] == high.index_select(0, parents)) & ~own.index_select(0, parents)
+        passes = _first_per_parent(passes, parents, high.shape[0])
+        reaching = [h.level(grad, 0)]
+        for d in range(1, h.num_levels):
+            start, stop = h.level_starts[d] - top, h.level_starts[d + 1] - top
+            inherited = reaching[-1].index_select(0, h.parent_pos[d - 1])
+            reaching.append(h.level(grad, d) + torch.where(passes[start:stop], inherited, 0.0))
+        return torch.where(own, torch.cat(reaching), 0.0), None
 
 
-def _first_per_parent(candidate: Tensor, index: Tensor, parents: torch.Size) -> Tensor:
-    """``candidate`` (n, N) bool restricted to the first candidate among each parent's children
-    (in level order); tied siblings are rare, so the exact tie-break runs only when one occurs."""
-    counts = torch.zeros(parents, dtype=torch.int32).scatter_add_(0, index, candidate.to(torch.int32))
+def _parent_rows(h: Hierarchy) -> Tensor:
+    """(C − n_1,) long: for every row below level 1, in order, the row of its parent."""
+    return torch.cat([pos + h.level_starts[d] for d, pos in enumerate(h.parent_pos)])
+
+
+def _first_per_parent(passes: Tensor, parents: Tensor, rows: int) -> Tensor:
+    """``passes`` (C − n_1, N) bool restricted to the first child in level order of each parent
+    that holds its maximum; tied siblings are rare, so the exact tie-break runs only when one occurs."""
+    counts = torch.zeros(rows, passes.shape[1], dtype=torch.int32).index_add_(0, parents, passes.to(torch.int32))
     if not bool((counts > 1).any()):
-        return candidate
-    position = torch.arange(candidate.shape[0])[:, None].expand_as(candidate)
-    first = torch.where(candidate, position, candidate.shape[0])
-    first = first.new_full(parents, candidate.shape[0]).scatter_reduce(0, index, first, "amin", include_self=True)
-    return candidate & (first.gather(0, index) == position)
+        return passes
+    position = torch.arange(passes.shape[0])[:, None].expand_as(passes)
+    index = parents[:, None].expand_as(passes)
+    first = torch.full((rows, passes.shape[1]), passes.shape[0]).scatter_reduce(
+        0, index, torch.where(passes, position, passes.shape[0]), "amin", include_self=True)
+    return passes & (first.index_select(0, parents) == position)
 
 
 def label_paths(labels: Tensor, h: Hierarchy) -> tuple[Tensor, Tensor]:

@@ -65,7 +65,8 @@ def test_drawing_and_saving(segmenter, street, tmp_path):
     np.testing.assert_array_equal(color[0, 0], segmenter.model.colors[result.labels[0, 0]])
     assert result.overlay(alpha=0.0).tolist() == street.tolist(), "alpha 0 is the image itself"
     names = result.save(tmp_path / "new" / "folder", "frame")
-    assert names == {"labels": "frame_labels.png", "color": "frame_color.png", "overlay": "frame_overlay.jpg"}
+    assert names == {"labels": "frame_labels.png", "color": "frame_color.png", "overlay": "frame_overlay.jpg",
+                     "hierarchy": "frame_hierarchy.png", "confidence": "frame_confidence.png"}
     written = cv2.imread(str(tmp_path / "new" / "folder" / "frame_labels.png"), cv2.IMREAD_UNCHANGED)
     np.testing.assert_array_equal(written, result.label_ids)
 
@@ -91,4 +92,5 @@ def test_the_readme_example_runs(tiny_onnx, tiny_synthetic, tmp_path, capsys):
     assert "runs/demo" not in code, "every path of the example was pointed at the test's files"
     exec(compile(code, "README.md", "exec"), {})
     assert "inference" in capsys.readouterr().out
-    assert sorted(p.name for p in (tmp_path / "api").iterdir()) == ["frame_color.png", "frame_labels.png", "frame_overlay.jpg"]
+    assert sorted(p.name for p in (tmp_path / "api").iterdir()) == [
+        "frame_color.png", "frame_confidence.png", "frame_hierarchy.png", "frame_labels.png", "frame_overlay.jpg"]
