@@ -1,6 +1,6 @@
 """Benchmark: does bf16 training cost accuracy? TOPICS on 14-1, fp32 against bf16, several seeds.
 
-Each seed trains the demo schedule (20 base + 8 incremental epochs, the `make demo` data) once in
+Each seed trains the former demo schedule (20 base + 8 incremental epochs, the `make demo` data) once in
 fp32 and once in bf16 (``--precision``); evaluation is float32 in both, as in every run. Reports
 per seed the base-step mIoU (step 0, all classes of the base task) and the final 14-1 mIoU (step 5:
 base, novel, all) on the val split, the bf16 − fp32 difference, its mean and spread over seeds,
