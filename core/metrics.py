@@ -42,20 +42,31 @@ def _mean(values: list[float]) -> float | None:
 
 
 def step_metrics(confusion: np.ndarray, step: ProtocolStep) -> dict:
-    """Per-class IoU (by class name) and group mIoUs, in percent."""
+    """Per-class IoU (by class name) and group mIoUs, in percent; ``confusion`` over the step's channels."""
     iou = iou_per_class(confusion) * 100
-    seen = [c for c in step.candidates]
+    seen = list(step.candidates)
+    return class_metrics(iou[seen], [step.names[c] for c in seen], [int(step.task_of_class[c]) for c in seen],
+                         [c == 0 for c in seen], pixel_accuracy(confusion))
+
+
+def class_metrics(iou: np.ndarray, names: list[str], tasks: list[int], background: list[bool], accuracy: float) -> dict:
+    """The metrics record from per-class IoUs (%) of the predictable classes, each with its name,
+    the task that labelled it (0 = base) and whether it is the background (outside base and all)."""
     groups = {
-        "base": [c for c in seen if step.task_of_class[c] == 0 and c != 0],
-        "novel": [c for c in seen if step.task_of_class[c] > 0],
-        "all": [c for c in seen if c != 0],
-        "all_bg": seen,
+        "base": [i for i, task in enumerate(tasks) if task == 0 and not background[i]],
+        "novel": [i for i, task in enumerate(tasks) if task > 0],
+        "all": [i for i in range(len(names)) if not background[i]],
+        "all_bg": list(range(len(names))),
     }
     return {
-        "iou": {step.names[c]: (None if math.isnan(iou[c]) else float(iou[c])) for c in seen},
-        **{f"miou_{name}": _mean([iou[c] for c in members]) for name, members in groups.items()},
-        "pixel_accuracy": float(np.trace(confusion) / max(confusion.sum(), 1) * 100),
+        "iou": {name: (None if math.isnan(iou[i]) else float(iou[i])) for i, name in enumerate(names)},
+        **{f"miou_{name}": _mean([iou[i] for i in members]) for name, members in groups.items()},
+        "pixel_accuracy": accuracy,
     }
+
+
+def pixel_accuracy(confusion: np.ndarray) -> float:
+    return float(np.trace(confusion) / max(confusion.sum(), 1) * 100)
 
 
 def relative_degradation(first_base: float | None, current_base: float | None) -> float | None:

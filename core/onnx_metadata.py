@@ -12,6 +12,8 @@ import json
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from topics.errors import MetadataError
 
 FORMAT_VERSION = 1
@@ -59,6 +61,14 @@ class ModelMetadata:
     parity: dict[str, Any] = field(default_factory=dict)
     quantization: dict[str, Any] = field(default_factory=dict)
     config: dict[str, Any] = field(default_factory=dict)
+
+    def label_lut(self) -> np.ndarray:
+        """(256,) int64: dataset label id -> class index (``labels`` output value); 255 for ids no
+        class stands for (ignored in evaluation)."""
+        lut = np.full(256, 255, dtype=np.int64)
+        for entry in self.classes:
+            lut[list(entry.label_ids)] = entry.index
+        return lut
 
     def to_props(self) -> dict[str, str]:
         """The ``metadata_props`` entries (key -> JSON string), in a fixed order."""

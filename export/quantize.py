@@ -128,9 +128,7 @@ def median_latency(sessions: dict[str, ort.InferenceSession], image: np.ndarray,
 
 def model_miou(session: ort.InferenceSession, metadata: ModelMetadata, data: Path, size: tuple[int, int]) -> float:
     """mIoU (%) of a model's labels on the val split of ``data`` (classes with ground truth)."""
-    lut = np.full(256, 255, dtype=np.int64)
-    for entry in metadata.classes:
-        lut[list(entry.label_ids)] = entry.index
+    lut = metadata.label_lut()
     confusion = np.zeros((len(metadata.classes),) * 2, dtype=np.int64)
     for sample in find_samples(data, metadata.dataset, "val"):
         image = cv2.resize(read_image(sample.image), (size[1], size[0]), interpolation=cv2.INTER_LINEAR)

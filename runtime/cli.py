@@ -68,23 +68,26 @@ def infer(
 
 @bench_app.command()
 def bench(
-    model: Path = typer.Argument(..., help="An ONNX model written by topics-export."),
+    models: list[Path] = typer.Argument(..., help="One or more ONNX models written by topics-export (e.g. FP32 and INT8)."),
     threads: int = typer.Option(2, help="onnxruntime intra-op threads (0: all physical cores)."),
     runs: int = typer.Option(20, help="Timed runs after the warm-up."),
     warmup: int = typer.Option(3, help="Untimed runs before timing."),
     size: Optional[str] = typer.Option(None, help="Input HxW (dynamic models; default 256x512)."),
     batch: int = typer.Option(1, help="Images per run."),
     profile_runs: int = typer.Option(5, help="Runs under the profiler for the breakdown (0: none)."),
+    data: Optional[Path] = typer.Option(None, help="Also score every model's mIoU on this labelled dataset (its --split)."),
+    split: str = typer.Option("val", help="Split of --data to score."),
     json_path: Optional[Path] = typer.Option(None, "--json", help="Write the report as JSON."),
     version: bool = version_option(),
 ) -> None:
-    """Session creation, first run, steady-state percentiles, throughput and a profile breakdown."""
+    """Session creation, first run, steady-state percentiles, throughput and a profile breakdown
+    per model; with several models or --data, one comparison table (latency and mIoU)."""
     from topics.errors import ConfigError
     from topics.files import atomic_write_text
-    from topics.runtime.bench import benchmark_model
-    from topics.runtime.report import format_bench
-
+    from topics.runtime.bench import benchmark_model, environment
+    from topics.runtime.evaluate import evaluate_model
     from topics.runtime.model import MIN_SIDE
+    from topics.runtime.report import format_bench, format_comparison
     from topics.threads import resolve_threads
 
     if runs < 1 or warmup < 0 or batch < 1 or profile_runs < 0:
@@ -94,10 +97,19 @@ def bench(
         raise ConfigError(f"--size {size}: both sides must be in {MIN_SIDE}..{MAX_BENCH_SIDE} (the runtime scales smaller images up to {MIN_SIDE})")
     if json_path is not None and json_path.is_dir():
         raise ConfigError(f"--json {json_path} is a folder; give a file name")
-    report = benchmark_model(model, resolve_threads(threads), runs, warmup, shape, batch, profile_runs)
-    typer.echo(format_bench(report))
+    threads = resolve_threads(threads)
+    reports = []
+    for model in models:
+        report = benchmark_model(model, threads, runs, warmup, shape, batch, profile_runs)
+        if data is not None:
+            report["metrics"] = evaluate_model(model, data, split, threads)
+        typer.echo(format_bench(report))
+        reports.append(report)
+    if len(reports) > 1 or data is not None:
+        typer.echo("")
+        typer.echo(format_comparison(reports))
     if json_path:
-        atomic_write_text(json_path, json.dumps(report, indent=1))
+        atomic_write_text(json_path, json.dumps({"environment": environment(), "models": reports}, indent=1))
 
 
 def infer_main() -> None:

@@ -141,19 +141,32 @@ def train(
 
 @eval_app.command()
 def evaluate(
-    checkpoint: Path = typer.Argument(..., help="A step checkpoint (RUN/step{t}.pt)."),
+    checkpoint: Path = typer.Argument(..., help="A step checkpoint (RUN/step{t}.pt) or an exported model (.onnx, FP32 or INT8)."),
     data: Path = typer.Option(..., help="Dataset folder."),
     split: str = typer.Option("val", help="Split to evaluate: val (default), train or test."),
+    threads: int = typer.Option(2, help="ONNX models: onnxruntime threads (0: all physical cores)."),
     json_path: Optional[Path] = typer.Option(None, "--json", help="Also write the metrics here."),
     version: bool = version_option(),
 ) -> None:
-    """Per-class IoU and the base / novel / all mIoU of a checkpoint."""
+    """Per-class IoU and the base / novel / all mIoU of a checkpoint, or of an exported model
+    through the runtime (no torch needed for .onnx)."""
     from topics.files import atomic_write_text
     from topics.trainer.report import format_class_table
-    from topics.trainer.run import evaluate_checkpoint
 
-    metrics = evaluate_checkpoint(checkpoint, data, split, progress=_bar)
-    typer.echo(f"{checkpoint} (step {metrics['step']}) on {metrics['split']}, {metrics['images']} images")
+    if checkpoint.suffix.lower() == ".onnx":
+        from tqdm import tqdm
+
+        from topics.runtime.evaluate import evaluate_model
+        from topics.threads import resolve_threads
+
+        with tqdm(desc=f"evaluating {split}", unit="img", leave=False, disable=None) as bar:  # no torch on this path
+            metrics = evaluate_model(checkpoint, data, split, resolve_threads(threads), bar.update)
+        typer.echo(f"{checkpoint} (step {metrics['step']}, onnxruntime) on {metrics['split']}, {metrics['images']} images")
+    else:
+        from topics.trainer.run import evaluate_checkpoint
+
+        metrics = evaluate_checkpoint(checkpoint, data, split, progress=_bar)
+        typer.echo(f"{checkpoint} (step {metrics['step']}) on {metrics['split']}, {metrics['images']} images")
     typer.echo(format_class_table(metrics))
     if json_path:
         atomic_write_text(json_path, json.dumps(metrics, indent=1))

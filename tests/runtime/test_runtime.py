@@ -100,8 +100,11 @@ def test_bench_reports_phases_percentiles_and_a_stage_breakdown(tiny_onnx, tmp_p
     code, stdout, err = run_cli(bench_app, [str(tiny_onnx), "--runs", "3", "--warmup", "1", "--size", "64x128", "--profile-runs", "2",
                                             "--json", str(tmp_path / "b.json")])
     assert code == 0, err
-    report = json.loads((tmp_path / "b.json").read_text())
-    assert set(report) >= {"session_ms", "first_run_ms", "steady_ms", "throughput_images_per_s", "profile"}
+    written = json.loads((tmp_path / "b.json").read_text())
+    assert set(written["environment"]) >= {"onnxruntime", "cpu", "physical_cores"}
+    (report,) = written["models"]
+    assert set(report) >= {"session_ms", "first_run_ms", "steady_ms", "throughput_images_per_s", "profile", "size_mb", "memory_mb"}
+    assert report["size_mb"] == pytest.approx(tiny_onnx.stat().st_size / 2**20)
     assert set(report["steady_ms"]) >= {"p50", "p90", "p99"}
     stages = report["profile"]["per_stage_ms"]
     assert set(stages) >= {"backbone", "decoder", "head", "hierarchy", "output"} and stages["backbone"] > 0

@@ -42,6 +42,12 @@ def test_infer_and_bench_run_on_an_exported_model_without_torch(runtime_venv, ti
     assert (tmp_path / "bench.json").is_file()
 
 
+def test_topics_eval_scores_an_onnx_model_without_torch(runtime_venv, tiny_onnx, tiny_synthetic, tmp_path):
+    result = run(runtime_venv, "topics-eval", tiny_onnx, "--data", tiny_synthetic, "--json", tmp_path / "metrics.json")
+    assert result.returncode == 0, result.stderr
+    assert "mIoU all" in result.stdout and (tmp_path / "metrics.json").is_file()
+
+
 def test_training_commands_name_the_extra_they_need(runtime_venv, tiny_synthetic, tmp_path):
     result = run(runtime_venv, "topics-train", "--data", tiny_synthetic, "--out", tmp_path / "run")
     assert result.returncode != 0
