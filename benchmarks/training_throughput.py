@@ -10,10 +10,13 @@ interleaves all variants in one process (rounds of K iterations each, after warm
 medians; peak memory (max RSS) is measured for each variant in a fresh subprocess. The one-off
 cost of decoding the images (the first epoch) is reported separately.
 
+``--compare-layout`` also times TOPICS in the default NCHW layout (pre-made batches), against the
+trainer's channels-last weights and batches.
+
 Targets (issue 16): TOPICS >= 60 img/s and flat CE >= 70 img/s in bf16; TOPICS step / flat CE
 step <= 1.15; peak RSS <= 2 GB; loader overhead <= 5 %.
 
-    .venv/bin/python benchmarks/training_throughput.py --data runs/bench/syn1000 --json runs/bench/throughput.json
+    .venv/bin/python benchmarks/training_throughput.py --data runs/demo/data --compare-layout --json runs/bench/throughput.json
 """
 
 from __future__ import annotations
@@ -47,9 +50,10 @@ PRECISIONS = ("fp32", "bf16")
 PREMADE_BATCHES = 4
 
 
-def make_iteration(head: str, precision: str, data_root: Path, threads: int, batch: int, loader: bool):
+def make_iteration(head: str, precision: str, data_root: Path, threads: int, batch: int, loader: bool, channels_last: bool = True):
     """A closure running one training iteration of ``head`` in ``precision``, on batches from the
-    real loader or on ``PREMADE_BATCHES`` batches made beforehand."""
+    real loader or on ``PREMADE_BATCHES`` batches made beforehand; ``channels_last=False`` trains
+    in the default (NCHW) layout instead of the trainer's channels-last one (pre-made batches only)."""
     torch.set_num_threads(threads)
     method, head_kind = HEADS[head]
     config = merge_config(RunConfig(method=method), {"model": {"head": head_kind}, "schedule": {"batch_size": batch, "threads": threads}})
@@ -63,13 +67,16 @@ def make_iteration(head: str, precision: str, data_root: Path, threads: int, bat
     for index in range(len(data)):  # decode once: the steady state from the second epoch on
         data.raw(index)
     settings = engine.TrainSettings(1, batch, 0.01, 0.9, 1e-4, 0.9, 1.0, 0, config.schedule.loss_stride, Precision(precision))
-    engine.to_training_layout(model)
+    if channels_last:
+        engine.to_training_layout(model)
     optimizer = build_optimizer(model, model.ball_parameters(), config.model.curvature, 0.01, 0.9, 1e-4)
     model.train()
     rng = np.random.default_rng(0)
     source = data
     if not loader:
         premade = [data.batch(rng.choice(len(data), size=batch, replace=False)) for _ in range(PREMADE_BATCHES)]
+        if not channels_last:
+            premade = [(images.contiguous(), labels) for images, labels in premade]
         source = _Premade(premade)
 
     def iterate() -> None:
@@ -124,6 +131,7 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--warmup", type=int, default=3)
     parser.add_argument("--precisions", default=",".join(PRECISIONS), help="comma-separated subset of fp32,bf16")
+    parser.add_argument("--compare-layout", action="store_true", help="also time TOPICS in the NCHW layout (pre-made batches)")
     parser.add_argument("--json", type=Path)
     parser.add_argument("--memory-of", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -135,8 +143,10 @@ def main() -> None:
         print(peak_rss_mb())
         return
     precisions = [p for p in args.precisions.split(",") if p]
-    variants = [(head, precision, loader) for precision in precisions for head in HEADS for loader in (True, False)]
-    steps = {v: make_iteration(*v[:2], args.data, args.threads, args.batch, v[2]) for v in variants}
+    variants = [(head, precision, loader, True) for precision in precisions for head in HEADS for loader in (True, False)]
+    if args.compare_layout:
+        variants += [("topics", precision, False, False) for precision in precisions]
+    steps = {v: make_iteration(*v[:2], args.data, args.threads, args.batch, v[2], v[3]) for v in variants}
     for step in steps.values():
         for _ in range(args.warmup):
             step()
@@ -152,19 +162,21 @@ def main() -> None:
     rows = {}
     for precision in precisions:
         for head in HEADS:
-            real, premade = median[(head, precision, True)], median[(head, precision, False)]
+            real, premade = median[(head, precision, True, True)], median[(head, precision, False, True)]
             rows[f"{head}/{precision}"] = {
                 "images_per_second": args.batch / real, "seconds_per_iteration": real,
                 "premade_seconds_per_iteration": premade, "loader_overhead": real / premade - 1,
                 "peak_rss_mb": memory[f"{head}/{precision}"],
-                "rounds": times[(head, precision, True)], "premade_rounds": times[(head, precision, False)],
+                "rounds": times[(head, precision, True, True)], "premade_rounds": times[(head, precision, False, True)],
             }
-    ratio = {p: median[("topics", p, True)] / median[("flat_ce", p, True)] for p in precisions}
-    speedup = ({h: median[(h, "fp32", True)] / median[(h, "bf16", True)] for h in HEADS}
+    ratio = {p: median[("topics", p, True, True)] / median[("flat_ce", p, True, True)] for p in precisions}
+    speedup = ({h: median[(h, "fp32", True, True)] / median[(h, "bf16", True, True)] for h in HEADS}
                if set(PRECISIONS) <= set(precisions) else {})
+    layout = ({p: median[("topics", p, False, False)] / median[("topics", p, False, True)] for p in precisions}
+              if args.compare_layout else {})
     result = {
         "crop": [128, 256], "batch": args.batch, "threads": args.threads, "rounds": args.rounds, "iterations_per_round": args.iterations,
-        "variants": rows, "topics_over_flat_ce": ratio, "bf16_speedup": speedup,
+        "variants": rows, "topics_over_flat_ce": ratio, "bf16_speedup": speedup, "nchw_over_channels_last": layout,
         "decode_seconds_per_image": decode_seconds_per_image(args.data),
         "targets": {"topics_images_per_second": 60, "flat_ce_images_per_second": 70, "peak_rss_mb": 2048,
                     "topics_over_flat_ce": 1.15, "loader_overhead": 0.05},
@@ -177,6 +189,8 @@ def main() -> None:
         print(f"TOPICS step / flat CE step, {precision}: {value:.3f}  (target <= 1.15)")
     for head, value in speedup.items():
         print(f"bf16 speed-up, {head}: {value:.2f}x")
+    for precision, value in layout.items():
+        print(f"TOPICS step in NCHW / in channels-last, {precision}: {value:.2f}")
     print(f"decoding (first epoch only): {1000 * result['decode_seconds_per_image']:.1f} ms per image")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
