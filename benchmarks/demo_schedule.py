@@ -20,6 +20,9 @@ import sys
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from report_files import write_report  # noqa: E402  (shared by the benchmark scripts)
+
 
 def train(schedule: str, seed: int, args) -> Path:
     base, incremental = schedule.split("+")
@@ -87,12 +90,8 @@ def main() -> None:
     text = "\n".join(rows) + f"\n\nBest on holdout: {best} (seeds {', '.join(map(str, seeds))}).\n"
     print(text)
     if args.report:
-        command = " ".join(["benchmarks/demo_schedule.py"] + sys.argv[1:])
-        args.report.parent.mkdir(parents=True, exist_ok=True)
-        args.report.write_text(f"# Demo schedule, TOPICS 14-1 on the demo data\n\n`.venv/bin/python {command}`\n\n{text}")
-        args.report.with_suffix(".json").write_text(json.dumps(
-            {"command": command, "runs": {f"{s}-seed{seed}": r for (s, seed), r in results.items()}, "summary": summary}, indent=1))
-
+        write_report(args.report, "Demo schedule, TOPICS 14-1 on the demo data", text,
+                     {"runs": {f"{s}-seed{seed}": r for (s, seed), r in results.items()}, "summary": summary})
 
 if __name__ == "__main__":
     main()

@@ -19,6 +19,9 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from report_files import write_report  # noqa: E402  (shared by the benchmark scripts)
+
 PRECISIONS = ("fp32", "bf16")
 FIGURES = {"base step": ("0", "miou_all"), "final base": ("5", "miou_base"), "final novel": ("5", "miou_novel"),
            "final all": ("5", "miou_all")}
@@ -73,12 +76,8 @@ def main() -> None:
     text, summary = report(results, seeds)
     print(text)
     if args.report:
-        command = " ".join(["benchmarks/precision_accuracy.py"] + sys.argv[1:])
-        args.report.parent.mkdir(parents=True, exist_ok=True)
-        args.report.write_text(f"# bf16 vs fp32 training, TOPICS 14-1, val split\n\n`.venv/bin/python {command}`\n\n{text}\n")
-        args.report.with_suffix(".json").write_text(json.dumps(
-            {"command": command, "runs": {f"{p}-seed{s}": r for (p, s), r in results.items()}, "bf16_minus_fp32": summary}, indent=1))
-
+        write_report(args.report, "bf16 vs fp32 training, TOPICS 14-1, val split", text,
+                     {"runs": {f"{p}-seed{s}": r for (p, s), r in results.items()}, "bf16_minus_fp32": summary})
 
 if __name__ == "__main__":
     main()
