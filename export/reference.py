@@ -11,12 +11,11 @@ from __future__ import annotations
 import math
 
 import torch
-import torch.nn.functional as F
 from torch import Tensor, nn
 
 from topics.data.augment import IMAGENET_MEAN, IMAGENET_STD
 from topics.export.decode_plan import DecodePlan
-from topics.trainer.decision import DecisionRule, stable_logsigmoid
+from topics.trainer.decision import DecisionRule, stable_logsigmoid, upsampled_scores
 from topics.trainer.model import SegmentationNet
 
 
@@ -44,7 +43,6 @@ class ReferencePipeline(nn.Module):
         self.register_buffer("path", torch.from_numpy(plan.path))
         self.register_buffer("on_path", torch.from_numpy(plan.on_path))
         self.register_buffer("node_of", torch.from_numpy(plan.node_of.reshape(-1)))
-        self.register_buffer("path_sum", torch.from_numpy(plan.path_sum_decode))
         self.rule = plan.rule
         self.max_depth = plan.max_depth
         self.log_threshold = math.log(plan.threshold)
@@ -52,15 +50,10 @@ class ReferencePipeline(nn.Module):
     @torch.no_grad()
     def forward(self, image: Tensor) -> dict[str, Tensor]:
         z = self.model(preprocess(image)).logits
-        positive = stable_logsigmoid(z)
-        if self.rule is DecisionRule.PATH_SUM:
-            scores = torch.einsum("nc,bchw->bnhw", self.path_sum, z)
-        else:
-            scores = torch.einsum("nc,bchw->bnhw", self.decode, torch.cat([positive, stable_logsigmoid(-z)], dim=1))
-        path = torch.einsum("vc,bchw->bvhw", self.path, positive)
-        qualifying = torch.einsum("nv,bvhw->bnhw", self.on_path, (path >= self.log_threshold).float())
         size = image.shape[1:3]
-        scores = F.interpolate(scores, size=size, mode="bilinear", align_corners=False)
+        scores = upsampled_scores(z, self.decode, size, self.rule)  # the trainer's own decision
+        path = torch.einsum("vc,bchw->bvhw", self.path, stable_logsigmoid(z))
+        qualifying = torch.einsum("nv,bvhw->bnhw", self.on_path, (path >= self.log_threshold).float())
         best, labels = scores.max(dim=1, keepdim=True)
         depth = nearest_cells(qualifying, size).gather(1, labels).long()
         hierarchy = self.node_of[labels * (self.max_depth + 1) + depth]

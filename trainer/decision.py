@@ -11,6 +11,10 @@
 Both are one matrix product with ``ProtocolStep.decode_matrix`` (path-sum uses its first C
 columns), the same 1×1 convolution the ONNX export uses; the candidates are the step's channels
 that own dataset ids.
+
+Evaluation decides as the exported model does (``decide_at``): candidate scores at the output
+stride, upsampled bilinearly to the image, then the best candidate, so that the mIoU a run
+reports is the mIoU of the model it ships.
 """
 
 from __future__ import annotations
@@ -53,6 +57,21 @@ def decide(logits: Tensor, decode: Tensor, candidates: Tensor,
            rule: DecisionRule = DecisionRule.PATH_PRODUCT) -> tuple[Tensor, Tensor]:
     """(predicted channel (B, H, W) long, its log-probability (B, H, W))."""
     best, arg = candidate_scores(logits, decode, rule).max(dim=1)
+    return candidates[arg], score_log_probability(best, rule)
+
+
+def upsampled_scores(logits: Tensor, decode: Tensor, size: tuple[int, int], rule: DecisionRule = DecisionRule.PATH_PRODUCT) -> Tensor:
+    """(B, C, h, w) logits at the output stride -> (B, N, H, W) candidate scores at ``size``:
+    scored at the output stride, then upsampled bilinearly (half-pixel centres, as ONNX Resize)."""
+    scores = candidate_scores(logits, decode, rule)
+    return torch.nn.functional.interpolate(scores, size=size, mode="bilinear", align_corners=False)
+
+
+def decide_at(logits: Tensor, size: tuple[int, int], decode: Tensor, candidates: Tensor,
+              rule: DecisionRule = DecisionRule.PATH_PRODUCT) -> tuple[Tensor, Tensor]:
+    """The shipped decision: (predicted channel (B, H, W) long, its log-probability (B, H, W)) at
+    ``size`` from logits at the output stride (``upsampled_scores``)."""
+    best, arg = upsampled_scores(logits, decode, size, rule).max(dim=1)
     return candidates[arg], score_log_probability(best, rule)
 
 

@@ -22,7 +22,7 @@ from topics.trainer.reduction import world_size
 def predict(model: SegmentationNet, method: Method, ctx: StepContext, images: torch.Tensor) -> torch.Tensor:
     """(B, 3, H, W) normalised images -> (B, H, W) predicted channels."""
     out = method.outputs(model, images, model(images))
-    return method.decide(out.full_logits(images.shape[-2:]), ctx)
+    return method.decide(out.logits, images.shape[-2:], ctx)
 
 
 @torch.no_grad()

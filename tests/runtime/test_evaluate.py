@@ -15,13 +15,11 @@ def test_an_onnx_model_is_scored_like_its_checkpoint(tiny_run, tiny_onnx, tiny_s
     assert code == 0, err
     onnx, checkpoint = (json.loads((tmp_path / f"{name}.json").read_text()) for name in ("onnx", "ckpt"))
     assert onnx["iou"].keys() == checkpoint["iou"].keys() and onnx["images"] == checkpoint["images"]
-    # The shipped graph decides on upsampled log-probabilities, the trainer on upsampled logits
-    # (the deployment-speed issue makes them one decision); until then they agree to within
-    # rounding of a few boundary pixels: 0.84 pp per class at most on the demo model.
+    # one decision: the trainer scores candidates at the output stride and upsamples, as the graph does
     for name, value in checkpoint["iou"].items():
         if value is not None:
-            assert onnx["iou"][name] == pytest.approx(value, abs=2.0), name
-    assert onnx["miou_all"] == pytest.approx(checkpoint["miou_all"], abs=0.5)
+            assert onnx["iou"][name] == pytest.approx(value, abs=0.1), name
+    assert onnx["miou_all"] == pytest.approx(checkpoint["miou_all"], abs=0.1)
 
 
 def test_bench_compares_models_on_latency_and_miou(tiny_onnx, tiny_synthetic, tmp_path, run_cli):

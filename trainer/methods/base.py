@@ -15,7 +15,7 @@ from torch import Tensor
 
 from topics.protocol import ProtocolStep
 from topics.trainer.config import HeadKind
-from topics.trainer.decision import DecisionRule, decide
+from topics.trainer.decision import DecisionRule, decide_at
 from topics.trainer.heads import NewClassInit
 from topics.trainer.hierarchy import Hierarchy
 from topics.trainer.model import NetOutput, SegmentationNet
@@ -96,6 +96,7 @@ class Method:
         """How candidates are scored (``topics.trainer.decision``); the export follows it."""
         return DecisionRule.PATH_PRODUCT
 
-    def decide(self, logits: Tensor, ctx: StepContext) -> Tensor:
-        """Predicted channel per pixel (B, H, W) from full-resolution logits."""
-        return decide(logits, ctx.decode, ctx.candidates, self.decision_rule)[0]
+    def decide(self, logits: Tensor, size: tuple[int, int], ctx: StepContext) -> Tensor:
+        """Predicted channel per pixel (B, H, W) at ``size`` from logits at the output stride, as
+        the exported model decides (``topics.trainer.decision.decide_at``)."""
+        return decide_at(logits, size, ctx.decode, ctx.candidates, self.decision_rule)[0]

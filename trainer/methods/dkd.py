@@ -103,7 +103,8 @@ class DKD(Method):
         terms["dkd_neg"] = self.options.dkd_weight * _bce(n, torch.sigmoid(n_old), valid)
         return terms
 
-    def decide(self, logits: Tensor, ctx: StepContext) -> Tensor:
-        """Background (0) unless some foreground sigmoid exceeds 0.5; then the best foreground."""
-        scores, best = logits[:, 1:].max(dim=1)
+    def decide(self, logits: Tensor, size: tuple[int, int], ctx: StepContext) -> Tensor:
+        """Background (0) unless some foreground sigmoid exceeds 0.5; then the best foreground
+        (on logits upsampled to ``size``; DKD is not exported)."""
+        scores, best = interpolate_like(logits, size)[:, 1:].max(dim=1)
         return torch.where(scores > 0, best + 1, torch.zeros_like(best))
