@@ -93,5 +93,6 @@ def main() -> None:
         write_report(args.report, "Demo schedule, TOPICS 14-1 on the demo data", text,
                      {"runs": {f"{s}-seed{seed}": r for (s, seed), r in results.items()}, "summary": summary})
 
+
 if __name__ == "__main__":
     main()

@@ -79,5 +79,6 @@ def main() -> None:
         write_report(args.report, "bf16 vs fp32 training, TOPICS 14-1, val split", text,
                      {"runs": {f"{p}-seed{s}": r for (p, s), r in results.items()}, "bf16_minus_fp32": summary})
 
+
 if __name__ == "__main__":
     main()
