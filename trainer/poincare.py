@@ -182,12 +182,11 @@ def hyperplane_distance(f: Tensor, p: Tensor, a: Tensor, *, c: float, radius: fl
     sqrt_c = math.sqrt(c)
     w, pi, b, _ = folded_hyperplanes(p, a, c=c)
     norm = require_finite(robust_norm(f, dim=1), "features")  # non-finite exactly when f is
-    if radius is not None:
-        f = torch.where(norm > radius, radius * (f / norm.clamp_min(NORM_FLOOR)), f)
-        norm = norm.clamp(max=radius)
-    z = (sqrt_c * norm).clamp_min(NORM_FLOOR)
+    # clipping f to norm R and mapping it is one rescaling of f: x = f · tanh(√c·min(‖f‖, R)) / (√c‖f‖)
+    capped = norm if radius is None else norm.clamp(max=radius)
+    z = (sqrt_c * capped).clamp_min(NORM_FLOOR)
     t = torch.tanh(z)
-    x = f * (t / z)
+    x = f * (t / (sqrt_c * norm).clamp_min(NORM_FLOOR))
     cs, one_minus_cs = t * t, 1.0 / torch.cosh(z.clamp(max=TANH_CLAMP)) ** 2
     batch, _, height, width = x.shape
     y = (w @ x.reshape(batch, x.shape[1], -1)).view(batch, -1, height, width)  # the 1×1 conv, as a matmul
