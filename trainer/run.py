@@ -128,9 +128,19 @@ def check_run_dir(out: Path, config: RunConfig) -> None:
     distributed.barrier()
     theirs = json.loads(record.read_text(encoding="utf-8"))
     theirs.get("schedule", {}).setdefault("precision", Precision.FP32.value)  # runs from before the setting
-    diff = _first_difference(theirs, mine)
+    diff = _first_difference(_result_settings(theirs), _result_settings(mine))
     if diff:
         raise ConfigError(f"{out} holds a run with another configuration ({diff}); resume with the same options or use a new --out")
+
+
+RESULT_NEUTRAL = ("threads", "eval_batch_size")
+"""Schedule settings that change how fast a run goes, not what it computes: a run resumes under others."""
+
+
+def _result_settings(config: dict) -> dict:
+    """``config`` without the ``RESULT_NEUTRAL`` schedule settings."""
+    schedule = {k: v for k, v in config.get("schedule", {}).items() if k not in RESULT_NEUTRAL}
+    return {**config, "schedule": schedule}
 
 
 def _first_difference(a, b, path: str = "") -> str:

@@ -5,7 +5,7 @@ import json
 import pytest
 import torch
 
-from topics.errors import CheckFailedError, CheckpointError
+from topics.errors import CheckFailedError, CheckpointError, ConfigError
 from topics.trainer import engine
 from topics.trainer.checkpoint import load_checkpoint, save_checkpoint
 from topics.trainer.cli import eval_app, train_app
@@ -109,6 +109,15 @@ def test_resuming_with_another_configuration_is_refused(tiny_synthetic, preset, 
     assert run_cli(train_app, ["--data", str(tiny_synthetic), "--out", str(run), "--steps", "0:0", "--config", str(preset)])[0] == 0
     code, _, err = run_cli(train_app, ["--data", str(tiny_synthetic), "--out", str(run), "--config", str(preset), "--taxonomy", "h2"])
     assert code == 2 and "taxonomy: 'h6' there, 'h2' here" in err
+
+
+def test_threads_and_eval_batch_size_do_not_block_resuming(tiny_synthetic, tiny_config, tmp_path):
+    run = tmp_path / "run"
+    train_run(tiny_config(), tiny_synthetic, run, 0, 0)
+    again = train_run(tiny_config(schedule={"threads": 2, "eval_batch_size": 3}), tiny_synthetic, run, 0, 1)
+    assert set(again["steps"]) == {"0", "1"}
+    with pytest.raises(ConfigError, match="batch_size"):
+        train_run(tiny_config(schedule={"batch_size": 2}), tiny_synthetic, run, 0, 1)
 
 
 def test_checkpoint_of_another_taxonomy_cannot_continue_a_run(tiny_synthetic, tiny_config, tmp_path):
