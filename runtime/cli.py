@@ -48,7 +48,8 @@ def infer(
         raise ConfigError(f"--out {out} is a file; give a folder (it is created if missing)")
     sources = collect_sources(inputs, recursive)
     loaded = Segmenter(model, threads=resolve_threads(threads), max_side=max_side)
-    with tqdm(total=len(sources.images) or None, desc="segmenting", unit="img", leave=False, disable=None) as bar:
+    total = None if sources.videos else len(sources.images)  # video frames are counted as they come
+    with tqdm(total=total, desc="segmenting", unit="img", leave=False, disable=None) as bar:
         summary = infer_sources(sources, loaded, out, batch, on_progress=bar.update, every=every, max_frames=frames, legend=legend)
     lat = summary["latency_ms"]
     done = len(summary["images"]) + sum(len(v["frames"]) for v in summary["videos"])
