@@ -25,7 +25,6 @@ import argparse
 import itertools
 import json
 import os
-import resource
 import statistics
 import subprocess
 import sys
@@ -43,6 +42,7 @@ from topics.trainer.methods.base import StepContext
 from topics.trainer.model import SegmentationNet
 from topics.trainer.optim import build_optimizer
 from topics.trainer.precision import Precision, cpu_bf16_units
+from topics.runtime.bench import resident_mb
 from topics.trainer.run import resolve_plan, step_dataset
 
 HEADS = {"topics": ("topics", "hyperbolic"), "flat_ce": ("finetune", "euclidean")}
@@ -105,15 +105,6 @@ def decode_seconds_per_image(data_root: Path) -> float:
     return (time.perf_counter() - start) / len(data)
 
 
-def peak_rss_mb() -> float:
-    """This process's peak resident memory. VmHWM starts afresh at exec; ru_maxrss would carry
-    the parent's peak over the fork (Linux)."""
-    for line in Path("/proc/self/status").read_text().splitlines():
-        if line.startswith("VmHWM:"):
-            return int(line.split()[1]) / 1024
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-
-
 def measure_memory(head: str, precision: str, args) -> float:
     """Peak RSS in MB of a fresh process that warms up and runs ``args.iterations`` iterations."""
     cmd = [sys.executable, __file__, "--data", str(args.data), "--threads", str(args.threads), "--batch", str(args.batch),
@@ -140,7 +131,7 @@ def main() -> None:
         step = make_iteration(head, precision, args.data, args.threads, args.batch, loader=True)
         for _ in range(args.warmup + args.iterations):
             step()
-        print(peak_rss_mb())
+        print(resident_mb("VmHWM"))  # not ru_maxrss: it carries the parent's peak over the fork
         return
     precisions = [p for p in args.precisions.split(",") if p]
     variants = [(head, precision, loader, True) for precision in precisions for head in HEADS for loader in (True, False)]

@@ -50,7 +50,8 @@ def benchmark_model(path: Path, threads: int = 2, runs: int = 20, warmup: int = 
 
 
 def resident_mb(field: str = "VmRSS") -> float:
-    """This process's resident memory (``VmHWM``: its peak) in MiB, from /proc (0 where unavailable)."""
+    """This process's resident memory in MiB from /proc/self/status (``VmHWM``: its peak, which
+    starts afresh at exec); 0 where unavailable."""
     try:
         for line in Path("/proc/self/status").read_text().splitlines():
             if line.startswith(field + ":"):

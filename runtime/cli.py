@@ -44,8 +44,6 @@ def infer(
 
     if batch < 1 or max_side < 32 or every < 1 or (frames is not None and frames < 1):
         raise ConfigError("--batch, --every and --frames must be >= 1 and --max-side >= 32")
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out {out} is a file; give a folder (it is created if missing)")
     sources = collect_sources(inputs, recursive)
     loaded = Segmenter(model, threads=resolve_threads(threads), max_side=max_side)
     total = None if sources.videos else len(sources.images)  # video frames are counted as they come

@@ -69,7 +69,7 @@ def infer_sources(sources: Sources, model: Segmenter, out: Path, batch: int = 1,
         try:
             videos.append(_segment_video(video, model, names, every, max_frames, on_progress))
         except DataError as exc:
-            skipped.append({"file": printable(str(video.path if video.path is not None else video.name)), "reason": printable(str(exc))})
+            skipped.append({"file": video.text, "reason": printable(str(exc))})
     frame_latency = [f["latency_ms"] for v in videos for f in v["frames"]]
     summary = {
         "model": str(model.model.path),
@@ -128,7 +128,7 @@ def _segment_video(video: VideoSource, model: Segmenter, names: OutputNames, eve
             if writer is not None:
                 writer.release()
         if not records:
-            raise DataError(f"{video.path if video.path is not None else video.name}: no frame could be read")
+            raise DataError(f"{video.text}: no frame could be read")
     relative = folder.relative_to(names.root)
-    return {"file": printable(str(video.path if video.path is not None else f"camera {video.camera}")), "fps": fps,
+    return {"file": video.text, "fps": fps,
             "outputs": {"video": str(relative / target.name), "frames": str(relative / stem)}, "frames": records}

@@ -49,11 +49,15 @@ class VideoSource:
     path: Path | None = None
     camera: int | None = None
 
+    @property
+    def text(self) -> str:
+        """How summaries and errors name it."""
+        return printable(str(self.path)) if self.path is not None else f"camera {self.camera}"
+
     def open(self) -> cv2.VideoCapture:
         capture = cv2.VideoCapture(str(self.path)) if self.path is not None else cv2.VideoCapture(self.camera)
         if not capture.isOpened():
-            what = f"camera {self.camera}" if self.path is None else str(self.path)
-            raise DataError(f"{what}: cannot be opened as a video")
+            raise DataError(f"{self.text}: cannot be opened as a video")
         return capture
 
 
