@@ -1,13 +1,18 @@
-# Set-up and the two README commands: `make demo` (main job on the synthetic data) and `make test`.
+# Set-up and the two README commands: `make demo` (main job on the synthetic data) and `make test` (lint, then the tests).
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 RUN    ?= runs/demo
 
-.PHONY: demo test install clean paper-quick
+.PHONY: demo test lint install clean paper-quick
 
-$(STAMP): pyproject.toml
+# The project requires Python 3.11 (pyproject: requires-python >=3.11,<3.12): check before making the venv.
+$(STAMP): pyproject.toml setup.py
+	@found=$$($(PYTHON) -c 'import sys; print("Python %d.%d.%d" % sys.version_info[:3])' 2>/dev/null) || found="not a runnable interpreter"; \
+	case "$$found" in "Python 3.11."*) ;; *) \
+		echo "error: topics needs Python 3.11 but PYTHON=$(PYTHON) is $$found; point PYTHON= at a 3.11 interpreter, e.g. make $(or $(MAKECMDGOALS),install) PYTHON=/usr/bin/python3.11" >&2; \
+		exit 1;; esac
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --disable-pip-version-check -e '.[train,test,bench]'
 	touch $(STAMP)
@@ -23,11 +28,15 @@ demo: $(STAMP)
 	$(BIN)/topics-infer $(RUN)/data/leftImg8bit/val --recursive --model $(RUN)/topics-14-1.onnx --out $(RUN)/predictions
 	$(BIN)/topics-bench $(RUN)/topics-14-1.onnx --json $(RUN)/bench.json
 
-test: $(STAMP)
+# ruff (pyflakes, isort, complexity; settings in pyproject.toml), then the whole suite
+lint: $(STAMP)
+	$(BIN)/ruff check .
+
+test: lint
 	$(BIN)/python -m pytest -q
 
 paper-quick: $(STAMP)
 	$(BIN)/python benchmarks/paper_tables.py --out runs/paper-quick --quick
 
 clean:
-	rm -rf $(VENV) runs .pytest_cache .hypothesis
+	rm -rf $(VENV) runs .pytest_cache .hypothesis .ruff_cache

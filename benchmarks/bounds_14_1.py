@@ -15,7 +15,6 @@ import argparse
 import json
 import subprocess
 import sys
-import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -33,7 +32,6 @@ def run_method(name: str, args) -> dict:
     cmd = [str(Path(sys.executable).parent / "topics-train"), "--data", str(args.data), "--out", str(out), "--protocol", "14-1",
            "--epochs-base", str(args.epochs_base), "--epochs-incremental", str(args.epochs_incremental), "--seed", str(args.seed),
            "--threads", str(max(1, 2 // args.jobs)), *METHODS[name]]
-    start = time.perf_counter()
     if not (out / "done").is_file():  # a finished run is read back, not resumed
         subprocess.run(cmd, check=True, capture_output=args.jobs > 1)
         (out / "done").write_text("trained\n")

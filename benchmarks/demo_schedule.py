@@ -41,20 +41,19 @@ def scores(folder: Path, data: Path) -> dict:
     import torch
 
     from topics.metrics import step_metrics
-    from topics.trainer.checkpoint import load_checkpoint
-    from topics.trainer.config import RunConfig
+    from topics.trainer.checkpoint import Checkpoint
     from topics.trainer.evaluate import evaluate_confusion
-    from topics.trainer.methods import StepContext, make_method
-    from topics.trainer.run import model_from_checkpoint, resolve_plan
+    from topics.trainer.methods import StepContext
+    from topics.trainer.plan import resolve_plan
 
     path = max(folder.glob("step[0-9].pt"), key=lambda p: int(p.stem[4:]))
-    record = load_checkpoint(path)
-    config = RunConfig.from_dict(record["config"])
+    checkpoint = Checkpoint.load(path)
+    config = checkpoint.config
     plan = resolve_plan(config, data, folder / "cache")
-    space = plan.steps[record["step"]]
-    model = model_from_checkpoint(record)
+    space = checkpoint.class_space()
+    model = checkpoint.build_model()
     ctx = StepContext(space, None, None, torch.Generator())
-    method = make_method(config.method, config.options)
+    method = checkpoint.method()
     out = {split: step_metrics(evaluate_confusion(model, method, ctx, samples, 4), space)
            for split, samples in (("holdout", plan.holdout), ("val", plan.eval_samples))}
     metrics = json.loads((folder / "metrics.json").read_text())["steps"]

@@ -18,14 +18,13 @@ import statistics
 from pathlib import Path
 
 import numpy as np
-import onnx
-import onnxruntime as ort
 import torch
 from onnx import TensorProto, helper
 
 from topics.export.decode_plan import plan_decode
 from topics.export.exporter import build_onnx
 from topics.export.fold import GraphBuilder, decision, hyperbolic_head
+from topics.onnx_session import cpu_session
 from topics.protocol import Protocol, Setting, plan_protocol
 from topics.taxonomy import Taxonomy, TaxonomyNode, load_taxonomy
 from topics.timing import interleaved_times
@@ -37,7 +36,7 @@ def generated_tree(depth: int, target_nodes: int, seed: int = 0) -> Taxonomy:
     """A tree over the 111 Mapillary classes (+ void) of the given depth and about ``target_nodes``
     nodes: a spine of depth − 1 internal nodes fixes the depth, the other internal nodes hang at
     random below it, and the classes are spread over the internal nodes (each gets at least one)."""
-    from topics.datasets import MAPILLARY
+    from topics.label_specs import MAPILLARY
 
     rng = np.random.default_rng(seed)
     leaves = [l for l in MAPILLARY.labels if l.evaluated and l.id not in MAPILLARY.void_ids]
@@ -82,14 +81,6 @@ def head_only_model(step, plan, embed_dim: int, seed: int) -> bytes:
     return model.SerializeToString()
 
 
-def session(model: bytes | str, threads: int) -> ort.InferenceSession:
-    options = ort.SessionOptions()
-    options.intra_op_num_threads = threads
-    options.inter_op_num_threads = 1
-    options.log_severity_level = 3
-    return ort.InferenceSession(model, options, providers=["CPUExecutionProvider"])
-
-
 def medians(times: dict[str, list[float]]) -> dict[str, float]:
     return {name: statistics.median(values) for name, values in times.items()}
 
@@ -116,7 +107,7 @@ def main() -> None:
         plan = plan_decode(step, 0.5)
         model = SegmentationNet(config, step.num_classes).eval()
         proto = build_onnx(model, step, plan, None)
-        full, only = session(proto.SerializeToString(), args.threads), session(head_only_model(step, plan, config.embed_dim, 0), args.threads)
+        full, only = cpu_session(proto.SerializeToString(), args.threads), cpu_session(head_only_model(step, plan, config.embed_dim, 0), args.threads)
         e2e[name] = lambda s=full: s.run(["labels"], {"image": image})
         head[name] = lambda s=only: s.run(["labels"], {"embedding": embedding, "image": image})
         info[name] = {"depth": tree.max_depth, "nodes": len(tree), "classes": len(step.candidates)}

@@ -24,7 +24,6 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import onnx
 import onnxruntime as ort
 import torch
 from onnx import TensorProto, helper, numpy_helper
@@ -33,17 +32,9 @@ from topics.export.decode_plan import plan_decode
 from topics.export.exporter import ExportConfig, export_checkpoint
 from topics.export.quantize import quantize_model
 from topics.export.reference import ReferencePipeline
+from topics.onnx_session import cpu_session
 from topics.timing import interleaved_times
-from topics.trainer.checkpoint import load_checkpoint
-from topics.trainer.run import model_from_checkpoint, step_from_checkpoint
-
-
-def ort_session(model, threads: int) -> ort.InferenceSession:
-    options = ort.SessionOptions()
-    options.intra_op_num_threads = threads
-    options.inter_op_num_threads = 1
-    options.log_severity_level = 3
-    return ort.InferenceSession(str(model) if isinstance(model, Path) else model, options, providers=["CPUExecutionProvider"])
+from topics.trainer.checkpoint import Checkpoint
 
 
 def conv_microbenchmark(threads: int) -> tuple[ort.InferenceSession, dict, float]:
@@ -56,7 +47,7 @@ def conv_microbenchmark(threads: int) -> tuple[ort.InferenceSession, dict, float
     model.ir_version = 10
     feed = {"x": np.random.default_rng(1).normal(size=(1, 256, 64, 64)).astype(np.float32)}
     flops = 2.0 * 256 * 256 * 9 * 64 * 64
-    return ort_session(model.SerializeToString(), threads), feed, flops
+    return cpu_session(model.SerializeToString(), threads), feed, flops
 
 
 def model_flops(pipeline: ReferencePipeline, image: torch.Tensor) -> float:
@@ -85,11 +76,10 @@ def main() -> None:
         export_checkpoint(args.checkpoint, static, ExportConfig(parity_images=2, static_size=(height, width)), args.data)
         int8_report = quantize_model(dynamic, Path(tmp) / "m.int8.onnx", args.data, 32)
         image = np.random.default_rng(0).integers(0, 256, (1, height, width, 3), dtype=np.uint8)
-        record = load_checkpoint(args.checkpoint)
-        space, _, _ = step_from_checkpoint(record)
-        pipeline = ReferencePipeline(model_from_checkpoint(record).eval(), plan_decode(space, 0.5))
+        checkpoint = Checkpoint.load(args.checkpoint)
+        pipeline = ReferencePipeline(checkpoint.build_model().eval(), plan_decode(checkpoint.class_space(), 0.5))
         torch_image = torch.from_numpy(image)
-        fp32, int8 = ort_session(dynamic, args.threads), ort_session(Path(tmp) / "m.int8.onnx", args.threads)
+        fp32, int8 = cpu_session(dynamic, args.threads), cpu_session(Path(tmp) / "m.int8.onnx", args.threads)
         net = cv2.dnn.readNetFromONNX(str(static))
         outputs = net.getUnconnectedOutLayersNames()
         conv, conv_feed, conv_flops = conv_microbenchmark(args.threads)

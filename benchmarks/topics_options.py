@@ -102,20 +102,19 @@ def decision_scores(folder: Path, data: Path) -> dict[str, dict]:
     """Holdout and val metrics of ``folder``'s last checkpoint under each decision rule."""
     import torch
 
-    from topics.trainer.checkpoint import load_checkpoint
-    from topics.trainer.config import RunConfig
+    from topics.metrics import step_metrics
+    from topics.trainer.checkpoint import Checkpoint
     from topics.trainer.decision import DecisionRule
     from topics.trainer.evaluate import evaluate_confusion
     from topics.trainer.methods import StepContext, make_method
-    from topics.metrics import step_metrics
-    from topics.trainer.run import model_from_checkpoint, resolve_plan
+    from topics.trainer.plan import resolve_plan
 
     path = max(folder.glob("step[0-9]*.pt"), key=lambda p: int(p.stem[4:].split(".")[0]))
-    record = load_checkpoint(path)
-    config = RunConfig.from_dict(record["config"])
+    checkpoint = Checkpoint.load(path)
+    config = checkpoint.config
     plan = resolve_plan(config, data, folder / "cache")
-    space = plan.steps[record["step"]]
-    model = model_from_checkpoint(record)
+    space = checkpoint.class_space()
+    model = checkpoint.build_model()
     out = {}
     for rule in DecisionRule:
         options = dataclasses.replace(config.options, decision=rule)
@@ -133,18 +132,18 @@ def internal_node_iou(folder: Path, data: Path) -> float | None:
     import numpy as np
     import torch
 
-    from topics.trainer.checkpoint import load_checkpoint
-    from topics.trainer.config import RunConfig
+    from topics.trainer.checkpoint import Checkpoint
+    from topics.trainer.choices import HeadKind
     from topics.trainer.dataset import SegmentationSamples
     from topics.trainer.decision import stable_logsigmoid
-    from topics.trainer.run import model_from_checkpoint, resolve_plan
+    from topics.trainer.plan import resolve_plan
 
-    record = load_checkpoint(folder / "step0.pt")
-    if record["flat"] or record["config"]["model"]["head"] != "hyperbolic":
+    checkpoint = Checkpoint.load(folder / "step0.pt")
+    if checkpoint.flat or checkpoint.config.model.head is not HeadKind.HYPERBOLIC:
         return None
-    plan = resolve_plan(RunConfig.from_dict(record["config"]), data, folder / "cache")
-    space = plan.steps[0]
-    model = model_from_checkpoint(record).eval()
+    plan = resolve_plan(checkpoint.config, data, folder / "cache")
+    space = checkpoint.class_space()
+    model = checkpoint.build_model().eval()
     internal = [v for v in range(space.num_classes) if (space.parent == v).any()]
     below = torch.from_numpy(space.ancestor_matrix[:, internal].astype(bool))  # [label, v]: label ∈ D(v)
     path = torch.from_numpy(space.ancestor_matrix[internal].astype(np.float32))  # [v, a]: a ∈ A(v)

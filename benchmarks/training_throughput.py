@@ -34,16 +34,16 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from topics.config import merge_config
+from topics.runtime.bench import resident_mb
 from topics.trainer import engine
-from topics.trainer.config import RunConfig
 from topics.trainer.methods import make_method
 from topics.trainer.methods.base import StepContext
 from topics.trainer.model import SegmentationNet
 from topics.trainer.optim import build_optimizer
+from topics.trainer.plan import resolve_plan
 from topics.trainer.precision import Precision, cpu_bf16_units
-from topics.runtime.bench import resident_mb
-from topics.trainer.run import resolve_plan, step_dataset
+from topics.trainer.run_config import build_run_config
+from topics.trainer.step_loop import step_dataset
 
 HEADS = {"topics": ("topics", "hyperbolic"), "flat_ce": ("finetune", "euclidean")}
 PRECISIONS = ("fp32", "bf16")
@@ -56,9 +56,9 @@ def make_iteration(head: str, precision: str, data_root: Path, threads: int, bat
     in the default (NCHW) layout instead of the trainer's channels-last one (pre-made batches only)."""
     torch.set_num_threads(threads)
     method, head_kind = HEADS[head]
-    config = merge_config(RunConfig(method=method), {"model": {"head": head_kind}, "schedule": {"batch_size": batch, "threads": threads}})
+    config = build_run_config({"method": method, "model": {"head": head_kind}, "schedule": {"batch_size": batch, "threads": threads}})
     plan = resolve_plan(config, data_root, None)
-    space = plan.steps[0]
+    space = plan.steps[0].space
     torch.manual_seed(0)
     model = SegmentationNet(config.model, space.num_classes)
     method = make_method(config.method, config.options)
@@ -97,8 +97,7 @@ class _Premade:
 
 
 def decode_seconds_per_image(data_root: Path) -> float:
-    config = RunConfig()
-    data = step_dataset(resolve_plan(config, data_root, None), 0)
+    data = step_dataset(resolve_plan(build_run_config(), data_root, None), 0)
     start = time.perf_counter()
     for index in range(len(data)):
         data.raw(index)
@@ -113,7 +112,7 @@ def measure_memory(head: str, precision: str, args) -> float:
     return float(out.strip().splitlines()[-1])
 
 
-def main() -> None:
+def parse_args() -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", type=Path, required=True, help="a synthetic (or Cityscapes) dataset folder")
     parser.add_argument("--threads", type=int, default=2)
@@ -125,18 +124,20 @@ def main() -> None:
     parser.add_argument("--compare-layout", action="store_true", help="also time TOPICS in the NCHW layout (pre-made batches)")
     parser.add_argument("--json", type=Path)
     parser.add_argument("--memory-of", help=argparse.SUPPRESS)
-    args = parser.parse_args()
-    if args.memory_of:
-        head, precision = args.memory_of.split(":")
-        step = make_iteration(head, precision, args.data, args.threads, args.batch, loader=True)
-        for _ in range(args.warmup + args.iterations):
-            step()
-        print(resident_mb("VmHWM"))  # not ru_maxrss: it carries the parent's peak over the fork
-        return
-    precisions = [p for p in args.precisions.split(",") if p]
-    variants = [(head, precision, loader, True) for precision in precisions for head in HEADS for loader in (True, False)]
-    if args.compare_layout:
-        variants += [("topics", precision, False, False) for precision in precisions]
+    return parser.parse_args()
+
+
+def report_memory(args: argparse.Namespace) -> None:
+    """The child process of ``measure_memory``: train one variant, print its peak RSS."""
+    head, precision = args.memory_of.split(":")
+    step = make_iteration(head, precision, args.data, args.threads, args.batch, loader=True)
+    for _ in range(args.warmup + args.iterations):
+        step()
+    print(resident_mb("VmHWM"))  # not ru_maxrss: it carries the parent's peak over the fork
+
+
+def time_variants(args: argparse.Namespace, variants: list[tuple]) -> dict:
+    """Per variant, seconds per iteration in each round; the variants interleave round by round."""
     steps = {v: make_iteration(*v[:2], args.data, args.threads, args.batch, v[2], v[3]) for v in variants}
     for step in steps.values():
         for _ in range(args.warmup):
@@ -148,6 +149,10 @@ def main() -> None:
             for _ in range(args.iterations):
                 step()
             times[variant].append((time.perf_counter() - start) / args.iterations)
+    return times
+
+
+def summarise(args: argparse.Namespace, precisions: list[str], times: dict) -> dict:
     median = {v: statistics.median(t) for v, t in times.items()}
     memory = {f"{h}/{p}": measure_memory(h, p, args) for p in precisions for h in HEADS}
     rows = {}
@@ -165,7 +170,7 @@ def main() -> None:
                if set(PRECISIONS) <= set(precisions) else {})
     layout = ({p: median[("topics", p, False, False)] / median[("topics", p, False, True)] for p in precisions}
               if args.compare_layout else {})
-    result = {
+    return {
         "crop": [128, 256], "batch": args.batch, "threads": args.threads, "rounds": args.rounds, "iterations_per_round": args.iterations,
         "variants": rows, "topics_over_flat_ce": ratio, "bf16_speedup": speedup, "nchw_over_channels_last": layout,
         "decode_seconds_per_image": decode_seconds_per_image(args.data),
@@ -173,16 +178,32 @@ def main() -> None:
                     "topics_over_flat_ce": 1.15, "loader_overhead": 0.05},
         "cpu_bf16_units": cpu_bf16_units(), "load_average": os.getloadavg(), "torch": torch.__version__,
     }
-    for name, row in rows.items():
+
+
+def print_summary(result: dict, rounds: int) -> None:
+    for name, row in result["variants"].items():
         print(f"{name:13s} {row['images_per_second']:6.1f} img/s  loader +{100 * row['loader_overhead']:4.1f} %"
-              f"  peak RSS {row['peak_rss_mb']:5.0f} MB  (median of {args.rounds} rounds)")
-    for precision, value in ratio.items():
+              f"  peak RSS {row['peak_rss_mb']:5.0f} MB  (median of {rounds} rounds)")
+    for precision, value in result["topics_over_flat_ce"].items():
         print(f"TOPICS step / flat CE step, {precision}: {value:.3f}  (target <= 1.15)")
-    for head, value in speedup.items():
+    for head, value in result["bf16_speedup"].items():
         print(f"bf16 speed-up, {head}: {value:.2f}x")
-    for precision, value in layout.items():
+    for precision, value in result["nchw_over_channels_last"].items():
         print(f"TOPICS step in NCHW / in channels-last, {precision}: {value:.2f}")
     print(f"decoding (first epoch only): {1000 * result['decode_seconds_per_image']:.1f} ms per image")
+
+
+def main() -> None:
+    args = parse_args()
+    if args.memory_of:
+        report_memory(args)
+        return
+    precisions = [p for p in args.precisions.split(",") if p]
+    variants = [(head, precision, loader, True) for precision in precisions for head in HEADS for loader in (True, False)]
+    if args.compare_layout:
+        variants += [("topics", precision, False, False) for precision in precisions]
+    result = summarise(args, precisions, time_variants(args, variants))
+    print_summary(result, args.rounds)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(result, indent=1))

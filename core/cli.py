@@ -17,7 +17,6 @@ import typer
 
 from topics.errors import ExitCode, TopicsError
 
-
 TRAINING_PACKAGES = ("torch", "onnx", "onnxscript")
 """What ``pip install 'topics[train]'`` adds to the runtime (training, evaluation, export)."""
 

@@ -1,10 +1,14 @@
-"""Frozen config dataclasses <-> JSON-able dicts, strictly.
+"""Config dataclasses <-> JSON-able dicts, strictly.
 
-``config_to_dict`` turns a (nested) dataclass into plain dicts, lists, numbers and strings (Enums
-by value), the form stored in checkpoints and ONNX metadata. ``config_from_dict`` rebuilds it and
-refuses unknown keys and ill-typed values, naming the field; missing keys take their defaults, so
-old files stay readable when a field is added. ``merge_config`` applies overrides (a preset file,
-then explicit options) on top of a config.
+``config_to_dict`` turns a (nested) dataclass into plain dicts and lists (tuples become lists,
+Enums their values, dict keys strings; numbers, strings, booleans and None stay), the form stored
+in checkpoints and ONNX metadata. ``config_from_dict`` rebuilds the dataclass from the field type
+hints: nested dicts become nested dataclasses, lists tuples, Enum values Enums, integers floats where a
+float is expected; an unknown key or an ill-typed value is a ``ConfigError`` naming the field
+(``dict`` and ``Any`` fields are taken as they are). Keys left out take the field's default, so
+old files stay readable when a field is added. ``merge_config`` applies a (nested) dict of
+overrides on top of a config: nested dicts merge key by key, other values replace, and an
+override of a setting the config does not have is a ``ConfigError``.
 """
 
 from __future__ import annotations
@@ -65,53 +69,64 @@ def _deep_merge(base: dict, overrides: dict, where: str) -> dict:
 
 
 def _coerce(hint: Any, value: Any, where: str) -> Any:
+    """``value`` as the type ``hint`` names; ``ConfigError`` naming ``where`` otherwise."""
     origin = typing.get_origin(hint)
     if origin in (typing.Union, types.UnionType):
-        options = typing.get_args(hint)
-        if value is None and type(None) in options:
-            return None
-        errors = []
-        for option in options:
-            if option is type(None):
-                continue
-            try:
-                return _coerce(option, value, where)
-            except ConfigError as exc:
-                errors.append(str(exc))
-        raise ConfigError(errors[0] if errors else f"{where}: bad value {value!r}")
+        return _coerce_union(typing.get_args(hint), value, where)
     if dataclasses.is_dataclass(hint):
         return config_from_dict(hint, value, where)
     if isinstance(hint, type) and issubclass(hint, Enum):
-        try:
-            return hint(value)
-        except ValueError:
-            allowed = ", ".join(str(m.value) for m in hint)
-            raise ConfigError(f"{where}: {value!r} is not one of: {allowed}") from None
+        return _coerce_enum(hint, value, where)
     if origin is tuple:
-        args = typing.get_args(hint)
-        if not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{where}: expected a list, got {value!r}")
-        if len(args) == 2 and args[1] is Ellipsis:
-            return tuple(_coerce(args[0], v, where) for v in value)
-        if len(args) != len(value):
-            raise ConfigError(f"{where}: expected {len(args)} values, got {len(value)}")
-        return tuple(_coerce(a, v, where) for a, v in zip(args, value))
-    if hint is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{where}: expected a number, got {value!r}")
-        return float(value)
-    if hint is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{where}: expected an integer, got {value!r}")
-        return value
-    if hint is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"{where}: expected true or false, got {value!r}")
-        return value
-    if hint is str:
-        if not isinstance(value, str):
-            raise ConfigError(f"{where}: expected a string, got {value!r}")
-        return value
+        return _coerce_tuple(typing.get_args(hint), value, where)
+    if hint in _SCALARS:
+        accepts, expected = _SCALARS[hint]
+        if not accepts(value):
+            raise ConfigError(f"{where}: expected {expected}, got {value!r}")
+        return float(value) if hint is float else value
     if origin is dict or hint is dict or hint is Any:
         return value
     raise ConfigError(f"{where}: unsupported setting type {hint!r}")
+
+
+_SCALARS: dict[type, tuple[Any, str]] = {
+    float: (lambda v: isinstance(v, (int, float)) and not isinstance(v, bool), "a number"),
+    int: (lambda v: isinstance(v, int) and not isinstance(v, bool), "an integer"),
+    bool: (lambda v: isinstance(v, bool), "true or false"),
+    str: (lambda v: isinstance(v, str), "a string"),
+}
+"""Scalar setting types: (accepts(value), what the error says was expected). bool is not a number."""
+
+
+def _coerce_union(options: tuple, value: Any, where: str) -> Any:
+    """The first option of ``X | Y | None`` that accepts ``value`` (None where allowed)."""
+    if value is None and type(None) in options:
+        return None
+    errors = []
+    for option in options:
+        if option is type(None):
+            continue
+        try:
+            return _coerce(option, value, where)
+        except ConfigError as exc:
+            errors.append(str(exc))
+    raise ConfigError(errors[0] if errors else f"{where}: bad value {value!r}")
+
+
+def _coerce_enum(enum: type[Enum], value: Any, where: str) -> Enum:
+    try:
+        return enum(value)
+    except ValueError:
+        allowed = ", ".join(str(m.value) for m in enum)
+        raise ConfigError(f"{where}: {value!r} is not one of: {allowed}") from None
+
+
+def _coerce_tuple(args: tuple, value: Any, where: str) -> tuple:
+    """``tuple[X, ...]`` (any length) or ``tuple[X, Y]`` (that length) from a list."""
+    if not isinstance(value, (list, tuple)):
+        raise ConfigError(f"{where}: expected a list, got {value!r}")
+    if len(args) == 2 and args[1] is Ellipsis:
+        return tuple(_coerce(args[0], v, where) for v in value)
+    if len(args) != len(value):
+        raise ConfigError(f"{where}: expected {len(args)} values, got {len(value)}")
+    return tuple(_coerce(a, v, where) for a, v in zip(args, value))

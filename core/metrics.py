@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from topics.datasets import IGNORE_INDEX
+from topics.label_specs import IGNORE_INDEX
 from topics.protocol import ProtocolStep
 
 

@@ -24,7 +24,6 @@ Step t (0 = base) derives from the protocol and a taxonomy:
 
 from __future__ import annotations
 
-import importlib.resources
 from dataclasses import dataclass, field
 from enum import Enum
 from functools import cached_property
@@ -32,8 +31,9 @@ from pathlib import Path
 
 import numpy as np
 
-from topics.datasets import IGNORE_INDEX, get_dataset
-from topics.errors import ConfigError, ProtocolError
+from topics.builtin_files import BuiltinFiles
+from topics.errors import ProtocolError
+from topics.label_specs import IGNORE_INDEX, get_dataset
 from topics.taxonomy import Taxonomy
 
 VAL_FRACTION = 0.2
@@ -58,6 +58,7 @@ BUILTIN_PROTOCOLS: dict[tuple[str, str], str] = {
     ("mapillary", "39-84h"): "mapillary_39-84h.protocol",
     ("mapillary", "39-21h"): "mapillary_39-21h.protocol",
 }
+PROTOCOL_FILES = BuiltinFiles(kind="protocol", noun="protocol", folder="protocols", builtins=BUILTIN_PROTOCOLS, error=ProtocolError)
 
 
 @dataclass(frozen=True)
@@ -132,21 +133,7 @@ def parse_protocol(text: str, source: str = "<text>") -> Protocol:
 def load_protocol(spec: str | Path, dataset: str) -> Protocol:
     """Load a built-in protocol by name (``14-1``, ``7-18h``, ...) or a ``*.protocol`` file."""
     get_dataset(dataset)
-    key = (dataset, str(spec))
-    if key in BUILTIN_PROTOCOLS:
-        text = (importlib.resources.files("topics") / "protocols" / BUILTIN_PROTOCOLS[key]).read_text(encoding="utf-8")
-        return parse_protocol(text, source=f"built-in {dataset} {spec}")
-    path = Path(spec)
-    if not path.is_file():
-        names = ", ".join(name for ds, name in BUILTIN_PROTOCOLS if ds == dataset)
-        raise ConfigError(f"protocol {str(spec)!r} is neither a built-in {dataset} protocol ({names}) nor a file")
-    try:
-        protocol = parse_protocol(path.read_text(encoding="utf-8"), source=str(path))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ProtocolError(f"{path}: cannot read protocol file ({exc})") from None
-    if protocol.dataset != dataset:
-        raise ProtocolError(f"{path}: protocol is for dataset {protocol.dataset!r}, but the run uses {dataset!r}")
-    return protocol
+    return PROTOCOL_FILES.load(spec, dataset, lambda text, source, name: parse_protocol(text, source=source))
 
 
 @dataclass(frozen=True, eq=False)

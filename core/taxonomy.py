@@ -20,7 +20,6 @@ inclusive descendant set D(v) = {v} ∪ descendants(v); depth 1 = child of the r
 
 from __future__ import annotations
 
-import importlib.resources
 import json
 import re
 from dataclasses import dataclass, field
@@ -29,8 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
-from topics.datasets import get_dataset
+from topics.builtin_files import BuiltinFiles
 from topics.errors import ConfigError, TaxonomyError
+from topics.label_specs import get_dataset
 
 BACKGROUND = "void"
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+\-]*$")
@@ -44,6 +44,8 @@ BUILTIN_TAXONOMIES: dict[tuple[str, str], str] = {
     ("cityscapes", "h5a"): "cityscapes_h5a.tree",
     ("mapillary", "h6"): "mapillary_h6.tree",
 }
+TAXONOMY_FILES = BuiltinFiles(kind="taxonomy", noun="tree", folder="taxonomies", builtins=BUILTIN_TAXONOMIES, error=TaxonomyError,
+                              ignore_case=True)
 
 
 @dataclass(frozen=True)
@@ -312,21 +314,5 @@ def _parse_ids(text: str, where: str) -> tuple[int, ...]:
 
 
 def load_taxonomy(spec: str | Path, dataset: str) -> Taxonomy:
-    """Load a built-in tree by name (``h6``, ``h2``, ...) or a ``*.tree`` file by path."""
-    key = (dataset, str(spec).lower())
-    if key in BUILTIN_TAXONOMIES:
-        fname = BUILTIN_TAXONOMIES[key]
-        text = (importlib.resources.files("topics") / "taxonomies" / fname).read_text(encoding="utf-8")
-        return parse_taxonomy(text, source=f"built-in {dataset} {key[1]}", default_name=key[1])
-    path = Path(spec)
-    if not path.is_file():
-        names = ", ".join(name for ds, name in BUILTIN_TAXONOMIES if ds == dataset)
-        raise ConfigError(f"taxonomy {str(spec)!r} is neither a built-in {dataset} tree ({names}) nor a file")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise TaxonomyError(f"{path}: cannot read taxonomy file ({exc})") from None
-    taxonomy = parse_taxonomy(text, source=str(path), default_name=path.stem)
-    if taxonomy.dataset != dataset:
-        raise TaxonomyError(f"{path}: taxonomy is for dataset {taxonomy.dataset!r}, but the run uses {dataset!r}")
-    return taxonomy
+    """Load a built-in tree by name (``h6``, ``h2``, ..., any case) or a ``*.tree`` file by path."""
+    return TAXONOMY_FILES.load(spec, dataset, lambda text, source, name: parse_taxonomy(text, source=source, default_name=name))

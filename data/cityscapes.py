@@ -14,10 +14,12 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from topics.data.layout import Sample, pair_by_name
+from topics.data.samples import Sample, pair_by_name
 from topics.errors import DataError
 from topics.label_tables import CITYSCAPES_LABELS
 
+IMAGE_DIR = "leftImg8bit"
+"""The top-level folder of the RGB images; its presence marks a folder as Cityscapes."""
 IMAGE_SUFFIX = "_leftImg8bit.png"
 LABEL_SUFFIX = "_gtFine_labelIds.png"
 TRAIN_CITIES = ("aachen", "bochum", "bremen", "cologne", "darmstadt", "dusseldorf", "erfurt", "hamburg", "hanover",
@@ -27,7 +29,7 @@ TEST_CITIES = ("berlin", "bielefeld", "bonn", "leverkusen", "mainz", "munich")
 
 
 def find_samples(root: Path, split: str, *, labels: bool = True) -> list[Sample]:
-    image_dir = root / "leftImg8bit" / split
+    image_dir = root / IMAGE_DIR / split
     label_dir = root / "gtFine" / split
     if not image_dir.is_dir():
         raise DataError(f"{root}: missing {image_dir.relative_to(root)}/ (expected the Cityscapes layout leftImg8bit/{split}/CITY/)")
@@ -56,7 +58,7 @@ def write_sample(root: Path, split: str, city: str, name: str, image: np.ndarray
 
     Files are written in place: the synthetic generator stages the whole dataset and renames it.
     """
-    image_dir = root / "leftImg8bit" / split / city
+    image_dir = root / IMAGE_DIR / split / city
     label_dir = root / "gtFine" / split / city
     image_dir.mkdir(parents=True, exist_ok=True)
     label_dir.mkdir(parents=True, exist_ok=True)

@@ -60,12 +60,13 @@ def stats(
     from tqdm import tqdm
 
     from topics.data.label_index import build_label_index
+    from topics.data.layout import detect_dataset
     from topics.data.report import format_stats
     from topics.data.stats import class_frequencies, colour_probe
-    from topics.datasets import get_dataset
     from topics.files import atomic_write_text
+    from topics.label_specs import get_dataset
 
-    name = dataset or ("mapillary" if (data / "config_v2.0.json").is_file() else "cityscapes")
+    name = dataset or detect_dataset(data) or "cityscapes"
     spec = get_dataset(name)
     indexes = {}
     for split in ("train", "val"):

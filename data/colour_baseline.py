@@ -12,7 +12,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from topics.datasets import IGNORE_INDEX
+from topics.label_specs import IGNORE_INDEX
 
 BITS = 4
 NUM_BINS = 1 << (3 * BITS)

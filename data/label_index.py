@@ -16,11 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
-from topics.data.layout import Sample, find_samples
-from topics.datasets import DatasetSpec, get_dataset
+from topics.data.layout import find_samples
+from topics.data.samples import Sample
 from topics.errors import DataError
 from topics.files import atomic_path
 from topics.images import image_size, read_image, read_label
+from topics.label_specs import DatasetSpec, get_dataset
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 from PIL import Image
 
-from topics.data.layout import Sample, pair_by_name
+from topics.data.samples import Sample, pair_by_name
 from topics.errors import DataError
 from topics.files import atomic_write_text
 from topics.label_tables import MAPILLARY_V2_LABELS

@@ -9,8 +9,9 @@ import numpy as np
 
 from topics.data.colour_baseline import colour_classifier_iou, fit_colour_classifier
 from topics.data.label_index import LabelIndex
-from topics.datasets import IGNORE_INDEX, DatasetSpec
+from topics.evenly_spaced import evenly_spaced_indices
 from topics.images import read_image, read_label
+from topics.label_specs import IGNORE_INDEX, DatasetSpec
 
 PROBE_TRAIN_IMAGES = 200
 PROBE_VAL_IMAGES = 100
@@ -66,8 +67,7 @@ def colour_probe(train: LabelIndex, val: LabelIndex, spec: DatasetSpec, on_progr
 
 def _pairs(index: LabelIndex, lut: np.ndarray, limit: int, on_progress) -> Iterator[tuple[np.ndarray, np.ndarray]]:
     """Evenly spaced samples of the split, labels mapped through ``lut``."""
-    picks = np.unique(np.linspace(0, len(index) - 1, num=min(limit, len(index))).astype(int))
-    for i in picks:
+    for i in evenly_spaced_indices(len(index), limit):
         sample = index.samples[i]
         yield read_image(sample.image), lut[read_label(sample.label)]
         if on_progress:

@@ -8,9 +8,11 @@ names carry their stage (``preprocess/``, ``backbone/``, ``decoder/``) for profi
 from __future__ import annotations
 
 import contextlib
+import copy
 import io
 import logging
 import warnings
+from collections.abc import Iterator
 
 import onnx
 import torch
@@ -33,8 +35,9 @@ class Body(nn.Module):
 
 
 def export_body(model: SegmentationNet, static_size: tuple[int, int] | None) -> onnx.ModelProto:
-    """ONNX of the body; dynamic batch, height and width unless ``static_size`` (H, W) is given."""
-    model = model.to(memory_format=torch.contiguous_format)
+    """ONNX of the body; dynamic batch, height and width unless ``static_size`` (H, W) is given.
+    ``model`` is left as it was (the export traces an eval-mode, contiguous copy)."""
+    model = copy.deepcopy(model).to(memory_format=torch.contiguous_format)
     if static_size is None:
         example = torch.zeros(2, 64, 128, 3, dtype=torch.uint8)  # sizes >= 2 avoid 0/1 specialisation
         batch, height, width = torch.export.Dim("batch"), torch.export.Dim("height"), torch.export.Dim("width")
@@ -42,11 +45,8 @@ def export_body(model: SegmentationNet, static_size: tuple[int, int] | None) -> 
     else:
         example = torch.zeros(1, *static_size, 3, dtype=torch.uint8)
         dynamic = None
-    for noisy in ("torch.onnx", "onnx_ir", "onnxscript"):
-        logging.getLogger(noisy).setLevel(logging.ERROR)
     try:
-        with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):
-            warnings.simplefilter("ignore")
+        with _quiet_exporter():
             program = torch.onnx.export(Body(model), (example,), dynamo=True, opset_version=OPSET, external_data=False,
                                         input_names=["image"], output_names=["embedding"], dynamic_shapes=dynamic)
     except Exception as exc:  # the exporter raises many types; the user needs one line
@@ -54,6 +54,22 @@ def export_body(model: SegmentationNet, static_size: tuple[int, int] | None) -> 
     proto = program.model_proto
     tag_stages(proto.graph)
     return proto
+
+
+@contextlib.contextmanager
+def _quiet_exporter() -> Iterator[None]:
+    """torch.onnx's progress lines, warnings and INFO logs silenced; the logger levels restored after."""
+    loggers = [logging.getLogger(name) for name in ("torch.onnx", "onnx_ir", "onnxscript")]
+    levels = [logger.level for logger in loggers]
+    for logger in loggers:
+        logger.setLevel(logging.ERROR)
+    try:
+        with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):
+            warnings.simplefilter("ignore")
+            yield
+    finally:
+        for logger, level in zip(loggers, levels):
+            logger.setLevel(level)
 
 
 def tag_stages(graph: onnx.GraphProto) -> None:

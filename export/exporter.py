@@ -16,20 +16,20 @@ import onnx
 from onnx import helper
 
 from topics import __version__
-from topics.datasets import get_dataset
+from topics.data.augment import IMAGENET_MEAN, IMAGENET_STD
 from topics.errors import ConfigError, ExportError
 from topics.export.body import export_body
 from topics.export.decode_plan import DecodePlan, plan_decode
 from topics.export.fold import GraphBuilder, decision, euclidean_head, hyperbolic_head
 from topics.export.parity import ParityReport, check_parity, parity_images
 from topics.files import atomic_path, remove_stale_temporaries
+from topics.label_specs import get_dataset
 from topics.onnx_metadata import ClassEntry, ModelMetadata, NodeEntry
 from topics.protocol import ProtocolStep
-from topics.trainer.checkpoint import load_checkpoint
+from topics.trainer.checkpoint import Checkpoint
 from topics.trainer.decision import DecisionRule
 from topics.trainer.heads import HyperbolicHead
 from topics.trainer.model import SegmentationNet
-from topics.trainer.run import model_from_checkpoint, step_from_checkpoint
 
 MAX_IR_VERSION = 10
 """onnxruntime reads IR versions up to its own maximum; 10 is safe for every supported release."""
@@ -109,8 +109,9 @@ def _check(proto: onnx.ModelProto) -> None:
         raise ExportError(f"the exported graph fails onnx.checker ({str(exc).splitlines()[0][:200]})") from None
 
 
-def make_metadata(record: dict, space: ProtocolStep, plan: DecodePlan, config: ExportConfig, parity: ParityReport | None) -> ModelMetadata:
-    dataset = get_dataset(record["config"]["dataset"])
+def make_metadata(checkpoint: Checkpoint, space: ProtocolStep, plan: DecodePlan, config: ExportConfig,
+                  parity: ParityReport | None) -> ModelMetadata:
+    dataset = get_dataset(checkpoint.config.dataset)
     classes = []
     for index, channel in enumerate(space.candidates):
         ids = tuple(int(i) for i in np.flatnonzero(space.eval_lut == channel))
@@ -119,8 +120,6 @@ def make_metadata(record: dict, space: ProtocolStep, plan: DecodePlan, config: E
         color = dataset.by_id[output_id].color
         classes.append(ClassEntry(index, space.names[channel], ids, output_id, tuple(color), int(space.task_of_class[channel]), int(channel)))
     nodes = tuple(NodeEntry(c, space.names[c], int(space.parent[c]), int(space.ancestor_matrix[c].sum())) for c in range(space.num_classes))
-    from topics.data.augment import IMAGENET_MEAN, IMAGENET_STD
-
     preprocessing = {
         "input": "image", "layout": "NHWC", "dtype": "uint8", "channels": "RGB", "scale": 255.0,
         "mean": [float(v) for v in IMAGENET_MEAN], "std": [float(v) for v in IMAGENET_STD],
@@ -132,9 +131,9 @@ def make_metadata(record: dict, space: ProtocolStep, plan: DecodePlan, config: E
     }
     return ModelMetadata(
         classes=tuple(classes), nodes=nodes, dataset=dataset.name, preprocessing=preprocessing,
-        hierarchy_threshold=plan.threshold, training_input=tuple(record["config"]["schedule"]["crop"]), step=int(record["step"]),
-        protocol=record["protocol"], taxonomy=record["taxonomy"], toolkit_version=__version__,
-        parity=parity.to_dict() if parity else {}, config=record["config"],
+        hierarchy_threshold=plan.threshold, training_input=tuple(checkpoint.config.schedule.crop), step=checkpoint.step,
+        protocol=checkpoint.protocol.to_dict(), taxonomy=checkpoint.taxonomy.to_dict(), toolkit_version=__version__,
+        parity=parity.to_dict() if parity else {}, config=checkpoint.config.to_dict(),
     )
 
 
@@ -149,16 +148,16 @@ def export_checkpoint(checkpoint: Path, out: Path, config: ExportConfig, data: P
     """Export, gate on parity (``CheckFailedError`` otherwise) and write ``out`` atomically."""
     check_output_path(out)
     remove_stale_temporaries(out.parent, out.stem)
-    record = load_checkpoint(checkpoint)
-    space, method, run_config = step_from_checkpoint(record)
+    trained = Checkpoint.load(checkpoint)
+    space, method = trained.class_space(), trained.method()
     if not method.exportable:
         raise ExportError(f"{checkpoint}: method {method.name!r} decides in a way topics-export cannot fold (see its docstring)")
-    model = model_from_checkpoint(record).eval()
+    model = trained.build_model().eval()
     plan = plan_decode(space, config.hierarchy_threshold, method.decision_rule)
     proto = build_onnx(model, space, plan, config.static_size)
-    images = parity_images(data, run_config.dataset, config.parity_images, config.static_size)
+    images = parity_images(data, trained.config.dataset, config.parity_images, config.static_size)
     report = check_parity(proto, model, plan, images, config.min_agreement, config.max_logprob_diff)
-    attach_metadata(proto, make_metadata(record, space, plan, config, report))
+    attach_metadata(proto, make_metadata(trained, space, plan, config, report))
     with atomic_path(out) as tmp:
         onnx.save_model(proto, str(tmp), save_as_external_data=False)
     return proto, report

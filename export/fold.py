@@ -64,7 +64,12 @@ class GraphBuilder:
 
 def hyperbolic_constants(offsets: np.ndarray, normals: np.ndarray, c: float) -> dict[str, np.ndarray]:
     """W (K, D), π (K,), B (K,), ‖a‖ (K,) computed in float64 from offsets p and learned normals r
-    (K, D), the normal transported to the offset: a = (1 − c‖p‖²)·r."""
+    (K, D), the normal transported to the offset: a = (1 − c‖p‖²)·r; B and ‖a‖ floored at 1e-15.
+
+    The float64 twin of ``poincare.transported_normals`` + ``poincare.folded_hyperplanes``, the
+    training head's float32 form (whose ‖a‖ is the overflow-safe scaled norm). Run in float64, those
+    differ from these in the last bits and would change about one exported float32 constant in
+    three million, so the export keeps this form."""
     p, r = offsets.astype(np.float64), normals.astype(np.float64)
     b = 1.0 - c * (p * p).sum(axis=1)
     a = b[:, None] * r

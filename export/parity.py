@@ -16,10 +16,15 @@ import onnx
 import onnxruntime as ort
 import torch
 
+from topics.data.layout import find_samples
+from topics.data.scene import render_scene
 from topics.errors import CheckFailedError
+from topics.evenly_spaced import evenly_spaced_indices
 from topics.export.decode_plan import DecodePlan
 from topics.export.fold import SCORES
 from topics.export.reference import ReferencePipeline
+from topics.images import read_image
+from topics.onnx_session import cpu_session
 from topics.trainer.decision import score_log_probability
 from topics.trainer.model import SegmentationNet
 
@@ -47,15 +52,9 @@ class ParityReport:
 def parity_images(data: Path | None, dataset: str, count: int, static_size: tuple[int, int] | None) -> list[np.ndarray]:
     """``count`` RGB uint8 images: evenly spaced validation images of ``data``, or synthetic scenes."""
     if data is not None:
-        from topics.data.layout import find_samples
-        from topics.images import read_image
-
         samples = find_samples(data, dataset, "val", labels=False)
-        picks = np.unique(np.linspace(0, len(samples) - 1, num=min(count, len(samples))).astype(int))
-        images = [read_image(samples[i].image) for i in picks]
+        images = [read_image(samples[i].image) for i in evenly_spaced_indices(len(samples), count)]
     else:
-        from topics.data.scene import render_scene
-
         height, width = static_size or DEFAULT_SIZE
         images = [render_scene(np.random.default_rng((7, i)), height, width).image for i in range(count)]
     if static_size is not None:
@@ -68,11 +67,7 @@ def session_with_scores(proto: onnx.ModelProto, threads: int = 2) -> ort.Inferen
     debug = onnx.ModelProto()
     debug.CopyFrom(proto)
     debug.graph.output.append(onnx.helper.make_tensor_value_info(SCORES, onnx.TensorProto.FLOAT, None))
-    options = ort.SessionOptions()
-    options.intra_op_num_threads = threads
-    options.inter_op_num_threads = 1
-    options.log_severity_level = 3
-    return ort.InferenceSession(debug.SerializeToString(), options, providers=["CPUExecutionProvider"])
+    return cpu_session(debug.SerializeToString(), threads)
 
 
 def check_parity(proto: onnx.ModelProto, model: SegmentationNet, plan: DecodePlan, images: list[np.ndarray],

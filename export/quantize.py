@@ -21,12 +21,14 @@ import onnxruntime as ort
 from onnxruntime.quantization import CalibrationDataReader, CalibrationMethod, QuantFormat, QuantType, quantize_static
 from onnxruntime.quantization.shape_inference import quant_pre_process
 
-from topics.data.layout import find_samples
+from topics.data.layout import detect_dataset, find_samples
 from topics.errors import ExportError
+from topics.evenly_spaced import evenly_spaced_indices
 from topics.files import atomic_path
 from topics.images import read_image, read_label
 from topics.metrics import confusion_matrix, iou_per_class
 from topics.onnx_metadata import ModelMetadata
+from topics.onnx_session import cpu_session
 from topics.timing import interleaved_times
 
 log = logging.getLogger(__name__)
@@ -36,27 +38,19 @@ FP32_STAGES = ("head/", "hierarchy/", "output/")
 """Node-name prefixes kept in FP32: everything after the embedding."""
 
 
-def _dataset_kind(folder: Path) -> str | None:
-    if (folder / "leftImg8bit").is_dir():
-        return "cityscapes"
-    if (folder / "config_v2.0.json").is_file():
-        return "mapillary"
-    return None
-
-
 def calibration_images(folder: Path, count: int, size: tuple[int, int]) -> list[np.ndarray]:
     """Up to ``count`` RGB uint8 images (H, W) = ``size`` from a dataset's train split or a folder."""
     if not folder.is_dir():
         raise ExportError(f"{folder}: calibration folder does not exist")
-    kind = _dataset_kind(folder)
+    kind = detect_dataset(folder)
     if kind:
         paths = [s.image for s in find_samples(folder, kind, "train", labels=False)]
     else:
         paths = sorted(p for p in folder.rglob("*") if p.suffix.lower() in IMAGE_SUFFIXES)
     if not paths:
         raise ExportError(f"{folder}: no calibration images (.png, .jpg) found")
-    picks = np.unique(np.linspace(0, len(paths) - 1, num=min(count, len(paths))).astype(int))
-    return [cv2.resize(read_image(paths[i]), (size[1], size[0]), interpolation=cv2.INTER_LINEAR) for i in picks]
+    return [cv2.resize(read_image(paths[i]), (size[1], size[0]), interpolation=cv2.INTER_LINEAR)
+            for i in evenly_spaced_indices(len(paths), count)]
 
 
 class _Reader(CalibrationDataReader):
@@ -65,15 +59,6 @@ class _Reader(CalibrationDataReader):
 
     def get_next(self):
         return next(self._items, None)
-
-
-def _session(path_or_bytes, threads: int = 2) -> ort.InferenceSession:
-    options = ort.SessionOptions()
-    options.intra_op_num_threads = threads
-    options.inter_op_num_threads = 1
-    options.log_severity_level = 3
-    return ort.InferenceSession(str(path_or_bytes) if isinstance(path_or_bytes, Path) else path_or_bytes, options,
-                                providers=["CPUExecutionProvider"])
 
 
 def quantize_model(fp32: Path, out: Path, calib: Path, count: int = 32) -> dict:
@@ -104,7 +89,7 @@ def quantize_model(fp32: Path, out: Path, calib: Path, count: int = 32) -> dict:
     _copy_metadata(model, int8, record)
     with atomic_path(out) as tmp_path:
         onnx.save_model(int8, str(tmp_path), save_as_external_data=False)
-    report = compare_models(fp32, out, calib if _dataset_kind(calib) else None, images[0], metadata)
+    report = compare_models(fp32, out, calib if detect_dataset(calib) else None, images[0], metadata)
     report["quantization"] = record
     return report
 
@@ -140,7 +125,7 @@ def model_miou(session: ort.InferenceSession, metadata: ModelMetadata, data: Pat
 
 
 def compare_models(fp32: Path, int8: Path, data: Path | None, image: np.ndarray, metadata: ModelMetadata) -> dict:
-    sessions = {"fp32": _session(fp32), "int8": _session(int8)}
+    sessions = {"fp32": cpu_session(fp32, threads=2), "int8": cpu_session(int8, threads=2)}
     latency = median_latency(sessions, image)
     report: dict = {"latency_ms": latency, "speedup": latency["fp32"] / latency["int8"], "input": list(image.shape[:2])}
     if data is not None:

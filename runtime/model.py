@@ -15,10 +15,10 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import onnxruntime as ort
 
 from topics.errors import MetadataError
 from topics.onnx_metadata import ModelMetadata
+from topics.onnx_session import cpu_session
 
 MIN_SIDE = 32
 DEFAULT_MAX_SIDE = 2048
@@ -34,18 +34,6 @@ class Maps:
     hierarchy: np.ndarray
 
 
-def session_options(threads: int, profile_prefix: str | None = None) -> ort.SessionOptions:
-    options = ort.SessionOptions()
-    options.intra_op_num_threads = threads
-    options.inter_op_num_threads = 1
-    options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
-    options.log_severity_level = 3
-    if profile_prefix:
-        options.enable_profiling = True
-        options.profile_file_prefix = profile_prefix
-    return options
-
-
 class SegmentationModel:
     """A loaded model. ``MetadataError`` when the file is not ONNX, not ours, or broken."""
 
@@ -55,7 +43,7 @@ class SegmentationModel:
             raise MetadataError(f"{self.path}: no such model file")
         start = time.perf_counter()
         try:
-            self.session = ort.InferenceSession(str(self.path), session_options(threads, profile_prefix), providers=["CPUExecutionProvider"])
+            self.session = cpu_session(self.path, threads, profile_prefix)
         except Exception as exc:  # onnxruntime raises its own exception types for unreadable models
             raise MetadataError(f"{self.path}: not a readable ONNX model ({str(exc).splitlines()[0][:160]})") from None
         self.load_seconds = time.perf_counter() - start

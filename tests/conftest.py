@@ -110,13 +110,12 @@ TINY_TRAINING = {
 
 @pytest.fixture
 def tiny_config():
-    """A RunConfig small enough for a test to train several steps in seconds."""
-    from topics.config import merge_config
-    from topics.trainer.config import RunConfig
+    """make(**overrides) -> a RunConfig small enough for a test to train several steps in seconds,
+    built as the command line builds it (``build_run_config``: the method's defaults, then TINY_TRAINING)."""
+    from topics.trainer.run_config import build_run_config
 
     def make(**overrides):
-        config = merge_config(RunConfig(), TINY_TRAINING)
-        return merge_config(config, overrides) if overrides else config
+        return build_run_config(TINY_TRAINING, overrides)
 
     return make
 
@@ -124,12 +123,11 @@ def tiny_config():
 @pytest.fixture(scope="session")
 def tiny_run(tiny_synthetic, tmp_path_factory) -> Path:
     """A run folder with steps 0 and 1 of 14-1 trained on the tiny dataset."""
-    from topics.config import merge_config
-    from topics.trainer.config import RunConfig
-    from topics.trainer.run import train_run
+    from topics.trainer.run_config import build_run_config
+    from topics.trainer.step_loop import train_run
 
     run = tmp_path_factory.mktemp("run") / "tiny"
-    train_run(merge_config(RunConfig(), TINY_TRAINING), tiny_synthetic, run, 0, 1)
+    train_run(build_run_config(TINY_TRAINING), tiny_synthetic, run, 0, 1)
     return run
 
 
@@ -141,6 +139,30 @@ def tiny_onnx(tiny_run, tiny_synthetic, tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("onnx") / "tiny.onnx"
     export_checkpoint(tiny_run / "step1.pt", out, ExportConfig(parity_images=2), tiny_synthetic)
     return out
+
+
+REPO = Path(__file__).resolve().parents[1]
+# what a clean checkout lacks (.gitignore); build/ above all: a stale build/lib would put deleted modules in the wheel
+NOT_IN_A_CHECKOUT = (".git", ".venv", "runs", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache", ".hypothesis", ".ruff_cache")
+
+
+@pytest.fixture(scope="session")
+def built_wheel(tmp_path_factory) -> Path:
+    """The project's wheel, built offline (the venv's setuptools) from a copy of the working tree
+    without build outputs."""
+    import shutil
+    import subprocess
+    import sys
+
+    base = tmp_path_factory.mktemp("wheel")
+    source = base / "source"
+    shutil.copytree(REPO, source, ignore=shutil.ignore_patterns(*NOT_IN_A_CHECKOUT))
+    build = subprocess.run([sys.executable, "-m", "pip", "wheel", str(source), "--no-deps", "--no-build-isolation", "--quiet",
+                            "--disable-pip-version-check", "-w", str(base / "dist")], capture_output=True, text=True, timeout=600)
+    assert build.returncode == 0, build.stderr[-3000:]
+    wheels = list((base / "dist").glob("topics-*.whl"))
+    assert len(wheels) == 1, wheels
+    return wheels[0]
 
 
 def _toml(value) -> str:

@@ -1,5 +1,6 @@
-"""The bad-input matrix: every command, every kind of bad input -> a non-zero exit, one line on
-stderr that names the culprit, no traceback, and no partial output."""
+"""The bad-input matrix: every command, every kind of bad input -> exit code 2 (``ExitCode.USAGE``,
+the README's code for bad usage, configuration or input), one line on stderr that names the
+culprit, no traceback, and no partial output."""
 
 from __future__ import annotations
 
@@ -20,9 +21,11 @@ from PIL import Image
 
 from topics.cli import run_app
 from topics.data.cli import app as data_app
+from topics.errors import ExitCode
 from topics.export.cli import app as export_app
 from topics.runtime.cli import bench_app, infer_app
 from topics.trainer.cli import eval_app, train_app
+
 
 def png_header_only(width: int, height: int) -> bytes:
     def chunk(kind: bytes, data: bytes) -> bytes:
@@ -332,16 +335,20 @@ CASES: dict[str, tuple[object, Callable, str]] = {
     "bench: malformed --size": (bench_app, bench_bad_size, "--size must look like HxW"),
     "bench: missing model": (bench_app, bench_missing_model, "no such model file"),
 }
+# Every case is bad input: exit 2. "infer: only unreadable files" is 2 as well, not 4 (PARTIAL): the
+# README gives 2 to topics-infer when nothing could be segmented and 4 when only some inputs were
+# skipped (test_json_reports_of_skipped_files_name_each_file).
+EXPECTED_EXIT = {case: ExitCode.USAGE for case in CASES}
 
 
 @pytest.mark.parametrize("case", list(CASES))
-def test_bad_input_exits_non_zero_with_one_line_naming_the_culprit(case, tiny_synthetic, tiny_run, tiny_onnx, tiny_preset, tmp_path, capsys):
+def test_bad_input_exits_with_code_2_and_one_line_naming_the_culprit(case, tiny_synthetic, tiny_run, tiny_onnx, tiny_preset, tmp_path, capsys):
     app, build, message = CASES[case]
     argv, must_not_exist = build(Env(tmp_path, tiny_synthetic, tiny_run, tiny_onnx, tiny_preset))
     code = run_app(app, argv)
     captured = capsys.readouterr()
     error_lines = [line for line in captured.err.splitlines() if line.startswith("error: ")]
-    assert code != 0
+    assert code == EXPECTED_EXIT[case], captured.err
     assert len(error_lines) == 1 and message in error_lines[0], captured.err
     assert "Traceback" not in captured.err + captured.out
     for path in must_not_exist:
@@ -355,10 +362,16 @@ def test_the_matrix_has_at_least_thirty_cases():
     assert {app for app, _, _ in CASES.values()} == {data_app, train_app, eval_app, export_app, infer_app, bench_app}
 
 
-def test_readme_lists_every_case():
+def test_readme_lists_every_case_with_its_exit_code():
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
     missing = [case for case in CASES if case not in readme]
     assert not missing, f"README 'Errors' section lacks: {missing}"
+    documented = {}  # case -> the exit column of the README's matrix table
+    for line in readme.splitlines():
+        cells = [cell.strip() for cell in line.strip().strip("|").split("|")]
+        if line.startswith("| ") and len(cells) >= 3:
+            documented[cells[0]] = cells[1]
+    assert {case: documented.get(case) for case in CASES} == {case: str(int(code)) for case, code in EXPECTED_EXIT.items()}
 
 
 def test_json_reports_of_skipped_files_name_each_file(tiny_onnx, tmp_path):

@@ -12,8 +12,10 @@ import time
 from pathlib import Path
 
 import onnx
+import pytest
 
-from topics.trainer.checkpoint import load_checkpoint
+from topics.trainer.checkpoint import Checkpoint
+
 
 def python(script: str, *args: str, timeout: int = 300) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-c", textwrap.dedent(script), *args], capture_output=True, text=True, timeout=timeout)
@@ -52,6 +54,7 @@ def no_temporaries(folder: Path) -> bool:
     return not [p for p in folder.rglob(".*") if ".tmp" in p.name]
 
 
+@pytest.mark.slow
 def test_kill_mid_epoch_then_rerun_resumes_from_the_epoch_checkpoint(tiny_synthetic, tiny_preset, tmp_path):
     preset = tiny_preset(schedule={"epochs_base": 3})
     run = tmp_path / "run"
@@ -64,14 +67,15 @@ def test_kill_mid_epoch_then_rerun_resumes_from_the_epoch_checkpoint(tiny_synthe
     os.kill(process.pid, signal.SIGKILL)
     process.wait()
     assert not (run / "step0.pt").exists()
-    partial = load_checkpoint(run / "step0.partial.pt")  # complete and valid
-    assert not partial["complete"] and partial["epoch"] >= 1
+    partial = Checkpoint.load(run / "step0.partial.pt")  # complete and valid
+    assert not partial.complete and partial.epoch >= 1
     result = python(TRAIN, *train_args(tiny_synthetic, run, preset))
     assert result.returncode == 0, result.stderr
-    assert load_checkpoint(run / "step0.pt")["complete"]
+    assert Checkpoint.load(run / "step0.pt").complete
     assert not (run / "step0.partial.pt").exists() and no_temporaries(run)
 
 
+@pytest.mark.slow
 def test_kill_during_a_checkpoint_write_leaves_no_half_file(tiny_synthetic, tiny_preset, tmp_path):
     preset = tiny_preset()
     run = tmp_path / "run"
@@ -81,7 +85,7 @@ def test_kill_during_a_checkpoint_write_leaves_no_half_file(tiny_synthetic, tiny
     assert not no_temporaries(run)
     result = python(TRAIN, *train_args(tiny_synthetic, run, preset))
     assert result.returncode == 0, result.stderr
-    assert load_checkpoint(run / "step0.pt")["complete"] and no_temporaries(run)
+    assert Checkpoint.load(run / "step0.pt").complete and no_temporaries(run)
 
 
 EXPORT = """
@@ -92,6 +96,7 @@ sys.exit(run_app(app, sys.argv[1:]))
 """
 
 
+@pytest.mark.slow
 def test_kill_during_export_leaves_no_onnx_and_a_rerun_writes_it(tiny_run, tmp_path):
     out = tmp_path / "m.onnx"
     args = [str(tiny_run / "step0.pt"), "-o", str(out), "--parity-images", "1"]

@@ -16,7 +16,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from topics.datasets import IGNORE_INDEX
+from topics.label_specs import IGNORE_INDEX
 from topics.trainer.decision import candidate_scores
 from topics.trainer.reduction import masked_mean
 

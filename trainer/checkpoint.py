@@ -1,6 +1,8 @@
-"""Checkpoints: plain dicts of tensors and JSON-able data, loadable with ``weights_only=True``.
+"""Checkpoints: one ``Checkpoint`` record per file, stored as plain tensors and JSON-able data.
 
-Layout of a checkpoint file (``RUN/step{t}.pt``, or ``RUN/step{t}.partial.pt`` while a step runs)::
+``Checkpoint`` is what the rest of the toolkit sees (``load`` / ``save``, ``build_model``,
+``class_space``, ``method``); ``to_payload`` / ``from_payload`` convert it to and from the file's
+dict. Layout of a file (``RUN/step{t}.pt``, or ``RUN/step{t}.partial.pt`` while a step runs)::
 
     kind          "topics-checkpoint"
     version       format version (1)
@@ -10,7 +12,7 @@ Layout of a checkpoint file (``RUN/step{t}.pt``, or ``RUN/step{t}.partial.pt`` w
     config        RunConfig as a dict
     taxonomy      Taxonomy.to_dict();  protocol: Protocol.to_dict()
     classes       channel names;  flat: class space of the method
-    model         state_dict;  optimizer / scheduler / rng: training state (partial only)
+    model         state_dict;  optimizer / scheduler: training state (partial only)
     metrics       evaluation of the finished step (complete only)
     checksum      SHA-256 over everything above, verified on load
 
@@ -24,14 +26,21 @@ import hashlib
 import json
 import pickle
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import torch
+from torch import Tensor
 
 from topics import __version__
-from topics.errors import CheckpointError
+from topics.errors import CheckpointError, ConfigError, ProtocolError, TaxonomyError
 from topics.files import atomic_path
+from topics.protocol import Protocol, ProtocolStep, plan_protocol
+from topics.taxonomy import Taxonomy
+from topics.trainer.methods import Method, make_method
+from topics.trainer.model import SegmentationNet
+from topics.trainer.run_config import RunConfig
 
 KIND = "topics-checkpoint"
 VERSION = 1
@@ -59,7 +68,7 @@ def _digest(payload: dict[str, Any]) -> str:
     return h.hexdigest()
 
 
-def save_checkpoint(path: Path, payload: dict[str, Any]) -> None:
+def write_payload(path: Path, payload: dict[str, Any]) -> None:
     """Write ``payload`` (with kind, version, toolkit and checksum added) atomically to ``path``."""
     record = {"kind": KIND, "version": VERSION, "toolkit": __version__, **payload}
     record["checksum"] = _digest(record)
@@ -67,8 +76,8 @@ def save_checkpoint(path: Path, payload: dict[str, Any]) -> None:
         torch.save(record, tmp)
 
 
-def load_checkpoint(path: str | Path) -> dict[str, Any]:
-    """Load and verify a checkpoint; ``CheckpointError`` with a one-line reason otherwise."""
+def read_payload(path: str | Path) -> dict[str, Any]:
+    """Load and verify a checkpoint file's dict; ``CheckpointError`` with a one-line reason otherwise."""
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"{path}: no such checkpoint file")
@@ -95,3 +104,89 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
 def _first_line(exc: BaseException) -> str:
     text = str(exc).strip().splitlines()
     return text[0][:200] if text else type(exc).__name__
+
+
+@dataclass(frozen=True, eq=False)
+class Checkpoint:
+    """One step's trained model and everything needed to rebuild, continue, evaluate or export it.
+
+    ``complete``: a finished step (with ``metrics``) or an epoch checkpoint of a running step (with
+    the ``optimizer`` and ``scheduler`` states after ``epoch`` epochs)."""
+
+    step: int
+    config: RunConfig
+    taxonomy: Taxonomy
+    protocol: Protocol
+    classes: tuple[str, ...]
+    flat: bool
+    weights: dict[str, Tensor]
+    complete: bool
+    epoch: int
+    metrics: dict | None = None
+    optimizer: dict | None = None
+    scheduler: dict | None = None
+
+    @classmethod
+    def load(cls, path: str | Path) -> Checkpoint:
+        """Read and verify ``path``; ``CheckpointError`` with a one-line reason otherwise."""
+        return cls.from_payload(read_payload(path), str(path))
+
+    def save(self, path: Path) -> None:
+        """Write atomically (temporary file, fsync, rename)."""
+        write_payload(path, self.to_payload())
+
+    def to_payload(self) -> dict[str, Any]:
+        payload = {
+            "step": self.step, "config": self.config.to_dict(), "taxonomy": self.taxonomy.to_dict(),
+            "protocol": self.protocol.to_dict(), "classes": list(self.classes), "flat": self.flat,
+            "model": self.weights, "complete": self.complete, "epoch": self.epoch,
+        }
+        if self.complete:
+            payload["metrics"] = self.metrics
+        else:
+            payload["optimizer"], payload["scheduler"] = self.optimizer, self.scheduler
+        return payload
+
+    @classmethod
+    def from_payload(cls, payload: dict[str, Any], where: str = "checkpoint") -> Checkpoint:
+        try:
+            complete = bool(payload["complete"])
+            return cls(
+                step=int(payload["step"]),
+                config=RunConfig.from_dict(payload["config"], f"{where}: config"),
+                taxonomy=Taxonomy.from_dict(payload["taxonomy"], f"{where}: taxonomy"),
+                protocol=Protocol.from_dict(payload["protocol"], f"{where}: protocol"),
+                classes=tuple(payload["classes"]),
+                flat=bool(payload["flat"]),
+                weights=payload["model"],
+                complete=complete,
+                epoch=int(payload["epoch"]),
+                metrics=payload.get("metrics") if complete else None,
+                optimizer=None if complete else payload["optimizer"],
+                scheduler=None if complete else payload["scheduler"],
+            )
+        except KeyError as exc:
+            raise CheckpointError(f"{where}: the checkpoint lacks its {exc.args[0]!r} entry") from None
+        except (ConfigError, TaxonomyError, ProtocolError) as exc:
+            raise CheckpointError(f"{where}: unusable checkpoint record ({exc})") from None
+
+    def method(self) -> Method:
+        """The method the checkpoint was trained with, with its options."""
+        return make_method(self.config.method, self.config.options)
+
+    def class_space(self) -> ProtocolStep:
+        """The step's class space as its method trained it (channels, mappings, candidates)."""
+        spaces = self.method().class_spaces(plan_protocol(self.protocol, self.taxonomy))
+        space = next((s for s in spaces if s.step == self.step), None)
+        if space is None or list(space.names) != list(self.classes):
+            raise CheckpointError("checkpoint classes do not match its own taxonomy and protocol")
+        return space
+
+    def build_model(self) -> SegmentationNet:
+        """The network the checkpoint describes, with its weights (training mode, as constructed)."""
+        model = SegmentationNet(self.config.model, len(self.classes))
+        try:
+            model.load_state_dict(self.weights)
+        except RuntimeError as exc:
+            raise CheckpointError(f"checkpoint weights do not fit its own architecture ({str(exc).splitlines()[0]})") from None
+        return model

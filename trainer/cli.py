@@ -9,12 +9,14 @@ from __future__ import annotations
 
 import json
 from contextlib import contextmanager
+from enum import Enum
 from pathlib import Path
 from typing import Optional
 
 import typer
 
 from topics.cli import make_app, parse_size, run_app, version_option
+from topics.trainer.choices import DatasetName, HeadKind, MethodName, Precision
 
 train_app = make_app("Train the steps of a class-incremental protocol; one checkpoint per step.")
 eval_app = make_app("Evaluate a checkpoint on a split of a dataset.")
@@ -48,24 +50,18 @@ def _preset(path: Path | None) -> dict:
 
 
 def _cli_overrides(**options) -> dict:
-    """Nested overrides from the options the user actually passed (None = not given)."""
+    """Nested overrides from the options the user actually passed (None = not given; Enums by value)."""
     out: dict = {}
     for dotted, value in options.items():
         if value is None:
             continue
+        value = value.value if isinstance(value, Enum) else value
         *sections, key = dotted.split("__")
         target = out
         for section in sections:
             target = target.setdefault(section, {})
         target[key] = value
     return out
-
-
-def _deep_update(base: dict, extra: dict) -> dict:
-    merged = dict(base)
-    for key, value in extra.items():
-        merged[key] = _deep_update(merged[key], value) if isinstance(value, dict) and isinstance(merged.get(key), dict) else value
-    return merged
 
 
 @contextmanager
@@ -82,10 +78,10 @@ def _bar(description: str, total: int):
 def train(
     data: Path = typer.Option(..., help="Dataset folder (Cityscapes or Mapillary v2.0 layout)."),
     out: Path = typer.Option(..., help="Run folder: step{t}.pt, metrics.json; an existing run resumes."),
-    dataset: Optional[str] = typer.Option(None, help="cityscapes (default) or mapillary."),
+    dataset: Optional[DatasetName] = typer.Option(None, help="Dataset layout and label table (default: cityscapes)."),
     protocol: Optional[str] = typer.Option(None, help="Built-in protocol (14-1, 10-1, 7-18h, 7-5-4h, ...) or a file."),
     taxonomy: Optional[str] = typer.Option(None, help="Built-in tree (h6, h4, h2, h3a, h4a, h5a) or a .tree file."),
-    method: Optional[str] = typer.Option(None, help="topics (default), finetune, joint, mib, plop, mib-awt, dkd or microseg."),
+    method: Optional[MethodName] = typer.Option(None, help="CISS method (default: topics)."),
     steps: Optional[str] = typer.Option(None, help="Steps to train, A:B inclusive (0 = base); default all."),
     epochs: Optional[int] = typer.Option(None, help="Epochs of every step (sets base and incremental)."),
     epochs_base: Optional[int] = typer.Option(None, help="Epochs of the base step."),
@@ -94,11 +90,11 @@ def train(
     crop: Optional[str] = typer.Option(None, help="Training crop HxW."),
     lr_base: Optional[float] = typer.Option(None, help="Learning rate of the base step."),
     lr_incremental: Optional[float] = typer.Option(None, help="Learning rate of incremental steps."),
-    head: Optional[str] = typer.Option(None, help="hyperbolic or euclidean (default: the method's)."),
+    head: Optional[HeadKind] = typer.Option(None, help="Classifier head (default: the method's)."),
     curvature: Optional[float] = typer.Option(None, help="Ball curvature c."),
     threads: Optional[int] = typer.Option(None, help="CPU threads (shared by torchrun processes)."),
-    precision: Optional[str] = typer.Option(
-        None, help="Backbone training precision: bf16, fp32 or auto (default: bf16 where the CPU has AMX-BF16 or AVX512-BF16)."),
+    precision: Optional[Precision] = typer.Option(
+        None, help="Backbone training precision (default: auto, bf16 where the CPU has AMX-BF16 or AVX512-BF16)."),
     seed: Optional[int] = typer.Option(None, help="Seed of model initialisation and augmentation."),
     config: Optional[Path] = typer.Option(None, help="Preset TOML file (explicit options override it)."),
     dry_run: bool = typer.Option(False, help="Print the resolved configuration and exit."),
@@ -106,13 +102,13 @@ def train(
     version: bool = version_option(),
 ) -> None:
     """Train TOPICS (or a baseline) on the steps of a protocol and print the per-step table."""
-    from topics.config import config_to_dict
+    import torch
+
     from topics.files import atomic_write_text
     from topics.trainer import distributed
-    from topics.trainer.config import RunConfig
-    from topics.trainer.methods import method_class
     from topics.trainer.report import format_step_table
-    from topics.trainer.run import train_run, with_resolved_precision
+    from topics.trainer.run_config import build_run_config, with_resolved_precision
+    from topics.trainer.step_loop import train_run
 
     first, last = _parse_steps(steps)
     cli = _cli_overrides(
@@ -123,14 +119,11 @@ def train(
         schedule__threads=threads, schedule__precision=precision, optim__lr_base=lr_base, optim__lr_incremental=lr_incremental,
         model__head=head, model__curvature=curvature,
     )
-    merged = _deep_update(_preset(config), cli)
-    chosen = merged.get("method", "topics")
-    if "head" not in merged.get("model", {}):
-        merged.setdefault("model", {})["head"] = method_class(chosen).default_head.value
-    run_config = RunConfig.from_dict(_deep_update(config_to_dict(RunConfig(method=chosen)), merged), "configuration")
+    run_config = build_run_config(_preset(config), cli)
     if dry_run:
         typer.echo(json.dumps(with_resolved_precision(run_config).to_dict(), indent=1))
         return
+    torch.set_num_threads(distributed.threads_per_process(run_config.schedule.threads))
     metrics = train_run(run_config, data, out, first, last, progress=_bar)
     if distributed.is_main():
         typer.echo(format_step_table(metrics))
@@ -144,27 +137,30 @@ def evaluate(
     checkpoint: Path = typer.Argument(..., help="A step checkpoint (RUN/step{t}.pt) or an exported model (.onnx, FP32 or INT8)."),
     data: Path = typer.Option(..., help="Dataset folder."),
     split: str = typer.Option("val", help="Split to evaluate: val (default), train or test."),
-    threads: int = typer.Option(2, help="ONNX models: onnxruntime threads (0: all physical cores)."),
+    threads: int = typer.Option(2, help="CPU threads (0: all physical cores)."),
     json_path: Optional[Path] = typer.Option(None, "--json", help="Also write the metrics here."),
     version: bool = version_option(),
 ) -> None:
     """Per-class IoU and the base / novel / all mIoU of a checkpoint, or of an exported model
     through the runtime (no torch needed for .onnx)."""
     from topics.files import atomic_write_text
+    from topics.threads import resolve_threads
     from topics.trainer.report import format_class_table
 
     if checkpoint.suffix.lower() == ".onnx":
         from tqdm import tqdm
 
         from topics.runtime.evaluate import evaluate_model
-        from topics.threads import resolve_threads
 
         with tqdm(desc=f"evaluating {split}", unit="img", leave=False, disable=None) as bar:  # no torch on this path
             metrics = evaluate_model(checkpoint, data, split, resolve_threads(threads), bar.update)
         typer.echo(f"{checkpoint} (step {metrics['step']}, onnxruntime) on {metrics['split']}, {metrics['images']} images")
     else:
-        from topics.trainer.run import evaluate_checkpoint
+        import torch
 
+        from topics.trainer.evaluate import evaluate_checkpoint
+
+        torch.set_num_threads(resolve_threads(threads))
         metrics = evaluate_checkpoint(checkpoint, data, split, progress=_bar)
         typer.echo(f"{checkpoint} (step {metrics['step']}) on {metrics['split']}, {metrics['images']} images")
     typer.echo(format_class_table(metrics))

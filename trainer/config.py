@@ -1,27 +1,21 @@
-"""Training configuration: frozen, keyword-only dataclasses, validated on construction.
+"""Sections of the training configuration: frozen, keyword-only dataclasses, validated on construction.
 
-The whole ``RunConfig`` is stored in every checkpoint (as JSON-able data) and in the ONNX
-metadata. CPU-sized defaults: a width-16 ResNet-18-style backbone at output stride 8, crops of
-128×256, batch 8.
+``ModelConfig``, ``OptimConfig`` and ``ScheduleConfig`` are the sections of ``RunConfig``
+(``topics.trainer.run_config``), which is stored in every checkpoint and in the ONNX metadata.
+CPU-sized defaults: a width-16 ResNet-18-style backbone at output stride 8, crops of 128×256, batch 8.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from enum import Enum
+from dataclasses import dataclass
 from typing import Any
 
-from topics.config import config_from_dict, config_to_dict
 from topics.errors import ConfigError
-from topics.trainer.precision import Precision
+from topics.trainer.choices import HeadKind, Precision
 
 
-class HeadKind(str, Enum):
-    HYPERBOLIC = "hyperbolic"
-    EUCLIDEAN = "euclidean"
-
-
-def _check(name: str, ok: bool, value: Any, allowed: str) -> None:
+def check_range(name: str, ok: bool, value: Any, allowed: str) -> None:
+    """``ConfigError`` naming the setting, its value and the allowed range unless ``ok``."""
     if not ok:
         raise ConfigError(f"{name} = {value!r} is out of range; allowed: {allowed}")
 
@@ -41,14 +35,14 @@ class ModelConfig:
     learnable_scales: bool = True  # the reference's learnable feature scale and logit scale
 
     def __post_init__(self) -> None:
-        _check("model.width", 4 <= self.width <= 256, self.width, "4..256")
-        _check("model.output_stride", self.output_stride in (8, 16), self.output_stride, "8 or 16")
-        _check("model.aspp_channels", 8 <= self.aspp_channels <= 1024, self.aspp_channels, "8..1024")
-        _check("model.aspp_rates", all(1 <= r <= 64 for r in self.aspp_rates), self.aspp_rates, "rates in 1..64")
-        _check("model.embed_dim", 2 <= self.embed_dim <= 1024, self.embed_dim, "2..1024")
-        _check("model.curvature", 1e-3 <= self.curvature <= 100, self.curvature, "0.001..100")
+        check_range("model.width", 4 <= self.width <= 256, self.width, "4..256")
+        check_range("model.output_stride", self.output_stride in (8, 16), self.output_stride, "8 or 16")
+        check_range("model.aspp_channels", 8 <= self.aspp_channels <= 1024, self.aspp_channels, "8..1024")
+        check_range("model.aspp_rates", all(1 <= r <= 64 for r in self.aspp_rates), self.aspp_rates, "rates in 1..64")
+        check_range("model.embed_dim", 2 <= self.embed_dim <= 1024, self.embed_dim, "2..1024")
+        check_range("model.curvature", 1e-3 <= self.curvature <= 100, self.curvature, "0.001..100")
         if self.clip_radius is not None:
-            _check("model.clip_radius", 0.01 <= self.clip_radius <= 10, self.clip_radius, "0.01..10, or none")
+            check_range("model.clip_radius", 0.01 <= self.clip_radius <= 10, self.clip_radius, "0.01..10, or none")
         object.__setattr__(self, "head", HeadKind(self.head))
 
 
@@ -66,11 +60,11 @@ class OptimConfig:
     def __post_init__(self) -> None:
         for name in ("lr_base", "lr_incremental"):
             value = getattr(self, name)
-            _check(f"optim.{name}", 0 < value <= 10, value, "0 < lr <= 10")
-        _check("optim.momentum", 0 <= self.momentum < 1, self.momentum, "0 <= momentum < 1")
-        _check("optim.weight_decay", 0 <= self.weight_decay < 1, self.weight_decay, "0 <= wd < 1")
-        _check("optim.poly_power", 0 <= self.poly_power <= 10, self.poly_power, "0..10")
-        _check("optim.grad_clip", self.grad_clip > 0, self.grad_clip, "> 0")
+            check_range(f"optim.{name}", 0 < value <= 10, value, "0 < lr <= 10")
+        check_range("optim.momentum", 0 <= self.momentum < 1, self.momentum, "0 <= momentum < 1")
+        check_range("optim.weight_decay", 0 <= self.weight_decay < 1, self.weight_decay, "0 <= wd < 1")
+        check_range("optim.poly_power", 0 <= self.poly_power <= 10, self.poly_power, "0..10")
+        check_range("optim.grad_clip", self.grad_clip > 0, self.grad_clip, "> 0")
 
     def lr(self, step: int) -> float:
         return self.lr_base if step == 0 else self.lr_incremental
@@ -98,57 +92,16 @@ class ScheduleConfig:
     precision: Precision = Precision.AUTO
 
     def __post_init__(self) -> None:
-        _check("schedule.epochs_base", 1 <= self.epochs_base <= 10_000, self.epochs_base, "1..10000")
-        _check("schedule.epochs_incremental", 1 <= self.epochs_incremental <= 10_000, self.epochs_incremental, "1..10000")
-        _check("schedule.batch_size", 1 <= self.batch_size <= 1024, self.batch_size, "1..1024")
-        _check("schedule.crop", len(self.crop) == 2 and min(self.crop) >= 16, self.crop, "(height, width), both >= 16")
-        _check("schedule.scale", 0.1 <= self.scale[0] <= self.scale[1] <= 10, self.scale, "0.1 <= low <= high <= 10")
-        _check("schedule.eval_batch_size", 1 <= self.eval_batch_size <= 256, self.eval_batch_size, "1..256")
-        _check("schedule.threads", 1 <= self.threads <= 256, self.threads, "1..256")
-        _check("schedule.loss_stride", self.loss_stride in (1, 2, 4), self.loss_stride, "1, 2 or 4")
-        _check("schedule.precision", self.precision in {p.value for p in Precision}, self.precision, "auto, bf16 or fp32")
+        check_range("schedule.epochs_base", 1 <= self.epochs_base <= 10_000, self.epochs_base, "1..10000")
+        check_range("schedule.epochs_incremental", 1 <= self.epochs_incremental <= 10_000, self.epochs_incremental, "1..10000")
+        check_range("schedule.batch_size", 1 <= self.batch_size <= 1024, self.batch_size, "1..1024")
+        check_range("schedule.crop", len(self.crop) == 2 and min(self.crop) >= 16, self.crop, "(height, width), both >= 16")
+        check_range("schedule.scale", 0.1 <= self.scale[0] <= self.scale[1] <= 10, self.scale, "0.1 <= low <= high <= 10")
+        check_range("schedule.eval_batch_size", 1 <= self.eval_batch_size <= 256, self.eval_batch_size, "1..256")
+        check_range("schedule.threads", 1 <= self.threads <= 256, self.threads, "1..256")
+        check_range("schedule.loss_stride", self.loss_stride in (1, 2, 4), self.loss_stride, "1, 2 or 4")
+        check_range("schedule.precision", self.precision in {p.value for p in Precision}, self.precision, "auto, bf16 or fp32")
         object.__setattr__(self, "precision", Precision(self.precision))
 
     def epochs(self, step: int) -> int:
         return self.epochs_base if step == 0 else self.epochs_incremental
-
-
-@dataclass(frozen=True, kw_only=True)
-class RunConfig:
-    """Everything that defines a training run. ``method_options`` holds the method's own options,
-    complete and validated by that method's options dataclass (see ``topics.trainer.methods``)."""
-
-    dataset: str = "cityscapes"
-    protocol: str = "14-1"
-    taxonomy: str = "h6"
-    method: str = "topics"
-    seed: int = 0
-    split_seed: int = 0
-    model: ModelConfig = field(default_factory=ModelConfig)
-    optim: OptimConfig = field(default_factory=OptimConfig)
-    schedule: ScheduleConfig = field(default_factory=ScheduleConfig)
-    method_options: dict = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        from topics.datasets import get_dataset
-        from topics.trainer.methods import method_options_class
-
-        get_dataset(self.dataset)
-        _check("seed", 0 <= self.seed < 2**31, self.seed, "0..2^31-1")
-        options_cls = method_options_class(self.method)
-        options = config_from_dict(options_cls, self.method_options, where=f"method_options ({self.method})")
-        object.__setattr__(self, "method_options", config_to_dict(options))
-
-    @property
-    def options(self) -> Any:
-        """The method's options as its dataclass."""
-        from topics.trainer.methods import method_options_class
-
-        return config_from_dict(method_options_class(self.method), self.method_options)
-
-    def to_dict(self) -> dict:
-        return config_to_dict(self)
-
-    @classmethod
-    def from_dict(cls, data: dict, where: str = "config") -> RunConfig:
-        return config_from_dict(cls, data, where)

@@ -15,9 +15,9 @@ import torch
 from torch.utils.data import Dataset
 
 from topics.data.augment import IMAGENET_MEAN, IMAGENET_STD, AugmentConfig, augment, normalize
-from topics.data.layout import Sample
-from topics.datasets import IGNORE_INDEX
+from topics.data.samples import Sample
 from topics.images import read_image, read_label
+from topics.label_specs import IGNORE_INDEX
 
 
 class SegmentationSamples(Dataset):

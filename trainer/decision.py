@@ -25,7 +25,7 @@ from enum import Enum
 import torch
 from torch import Tensor
 
-from topics.datasets import IGNORE_INDEX
+from topics.label_specs import IGNORE_INDEX
 
 
 class DecisionRule(str, Enum):

@@ -21,6 +21,17 @@ def rank() -> int:
     return dist.get_rank() if dist.is_initialized() else 0
 
 
+def world_size() -> int:
+    """Processes in the group (1 without torchrun)."""
+    return dist.get_world_size() if dist.is_available() and dist.is_initialized() else 1
+
+
+def threads_per_process(threads: int) -> int:
+    """CPU threads of each process when ``threads`` are shared by torchrun's processes (known from
+    its WORLD_SIZE before the group is joined)."""
+    return max(1, threads // max(1, int(os.environ.get("WORLD_SIZE", "1"))))
+
+
 def is_main() -> bool:
     return rank() == 0
 

@@ -18,11 +18,11 @@ from torch import nn
 
 from topics.errors import CheckFailedError, ConfigError
 from topics.trainer.dataset import SegmentationSamples
+from topics.trainer.distributed import world_size
 from topics.trainer.methods.base import Method, StepContext
 from topics.trainer.model import SegmentationNet
 from topics.trainer.optim import build_optimizer, poly_lambda
 from topics.trainer.precision import Precision, autocast
-from topics.trainer.reduction import world_size
 
 log = logging.getLogger(__name__)
 

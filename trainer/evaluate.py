@@ -5,17 +5,20 @@ confusion matrices are summed."""
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import numpy as np
 import torch
 import torch.distributed as dist
 
-from topics.data.layout import Sample
+from topics.data.layout import find_samples
+from topics.data.samples import Sample
+from topics.metrics import confusion_matrix, step_metrics
+from topics.trainer.checkpoint import Checkpoint
 from topics.trainer.dataset import SegmentationSamples
+from topics.trainer.distributed import world_size
 from topics.trainer.methods.base import Method, StepContext
-from topics.metrics import confusion_matrix
 from topics.trainer.model import SegmentationNet
-from topics.trainer.reduction import world_size
 
 
 @torch.no_grad()
@@ -60,3 +63,22 @@ def _same_size_batches(data: SegmentationSamples, batch_size: int):
         batch.append(item)
     if batch:
         yield batch
+
+
+def evaluate_checkpoint(path: Path, data: Path, split: str = "val", progress: Callable[[str, int], object] | None = None) -> dict:
+    """Metrics of a checkpoint on a split of ``data`` (the step's evaluation mapping).
+    ``progress(description, total)`` -> a context manager with ``update(n)``, or None."""
+    checkpoint = Checkpoint.load(path)
+    space, method = checkpoint.class_space(), checkpoint.method()
+    model = checkpoint.build_model()
+    samples = find_samples(data, checkpoint.config.dataset, split)
+    ctx = StepContext(space, None, None, torch.Generator())
+    batch = checkpoint.config.schedule.eval_batch_size
+    if progress is None:
+        confusion = evaluate_confusion(model, method, ctx, samples, batch)
+    else:
+        with progress(f"evaluating {split}", len(samples)) as bar:
+            confusion = evaluate_confusion(model, method, ctx, samples, batch, bar.update)
+    metrics = step_metrics(confusion, space)
+    metrics["images"] = len(samples)
+    return {"checkpoint": str(path), "step": space.step, "split": split, **metrics}

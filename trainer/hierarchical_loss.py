@@ -37,7 +37,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from topics.datasets import IGNORE_INDEX
+from topics.label_specs import IGNORE_INDEX
 from topics.trainer.hierarchy import Hierarchy, descendant_max, label_paths, level_rows, path_minimum, path_top_minimum
 from topics.trainer.reduction import global_mean, masked_mean
 

@@ -16,7 +16,8 @@ from torch import Tensor, nn
 
 from topics.trainer.aspp import ASPP, interpolate_like
 from topics.trainer.backbone import ResNetLite
-from topics.trainer.config import HeadKind, ModelConfig
+from topics.trainer.choices import HeadKind
+from topics.trainer.config import ModelConfig
 from topics.trainer.heads import EuclideanHead, HyperbolicHead, NewClassInit
 
 

@@ -12,15 +12,10 @@ emulated there and slower).
 from __future__ import annotations
 
 import contextlib
-from enum import Enum
 
 import torch
 
-
-class Precision(str, Enum):
-    AUTO = "auto"
-    BF16 = "bf16"
-    FP32 = "fp32"
+from topics.trainer.choices import Precision
 
 
 def cpu_bf16_units() -> list[str]:

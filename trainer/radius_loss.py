@@ -12,7 +12,7 @@ from __future__ import annotations
 import torch.nn.functional as F
 from torch import Tensor
 
-from topics.datasets import IGNORE_INDEX
+from topics.label_specs import IGNORE_INDEX
 from topics.trainer.reduction import masked_mean
 
 

@@ -12,9 +12,7 @@ import torch
 import torch.distributed as dist
 from torch import Tensor
 
-
-def world_size() -> int:
-    return dist.get_world_size() if dist.is_available() and dist.is_initialized() else 1
+from topics.trainer.distributed import world_size
 
 
 def global_mean(total: Tensor, count: Tensor | float) -> Tensor:

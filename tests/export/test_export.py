@@ -68,6 +68,7 @@ def test_node_names_carry_stages_and_no_local_paths(tiny_onnx):
     assert str(__import__("pathlib").Path.cwd()) not in model.SerializeToString().decode("latin-1")
 
 
+@pytest.mark.slow
 def test_exporting_twice_gives_identical_bytes(tiny_run, tmp_path):
     for name in ("a", "b"):
         export_checkpoint(tiny_run / "step0.pt", tmp_path / f"{name}.onnx", ExportConfig(parity_images=1))
@@ -93,6 +94,7 @@ def test_opencv_dnn_agrees_with_onnxruntime_on_the_static_export(tiny_run, tiny_
     assert agree / total >= 0.999
 
 
+@pytest.mark.slow
 def test_int8_copy_keeps_the_head_in_fp32_and_reports_against_fp32(tiny_run, tiny_synthetic, tmp_path, run_cli):
     out = tmp_path / "m.onnx"
     code, stdout, err = run_cli(app, [str(tiny_run / "step1.pt"), "-o", str(out), "--int8", "--calib", str(tiny_synthetic),
@@ -107,6 +109,7 @@ def test_int8_copy_keeps_the_head_in_fp32_and_reports_against_fp32(tiny_run, tin
     assert "INT8" in stdout and "mIoU" in stdout
 
 
+@pytest.mark.slow
 def test_failing_parity_gate_leaves_no_file(tiny_run, tmp_path):
     with pytest.raises(CheckFailedError, match="parity gate failed"):
         export_checkpoint(tiny_run / "step0.pt", tmp_path / "m.onnx", ExportConfig(parity_images=1, max_logprob_diff=0.0))
@@ -147,16 +150,17 @@ def test_unwritable_output_directory_is_refused(tiny_run, run_cli):
     assert code == 2 and "not writable" in err
 
 
+@pytest.mark.slow
 def test_path_sum_export_passes_parity_and_decides_as_the_trainer(tiny_synthetic, tiny_config, tmp_path):
     import torch
 
     from topics.data.augment import IMAGENET_MEAN, IMAGENET_STD
     from topics.data.layout import find_samples
     from topics.images import read_image
-    from topics.trainer.checkpoint import load_checkpoint
+    from topics.trainer.checkpoint import Checkpoint
     from topics.trainer.evaluate import predict
     from topics.trainer.methods import StepContext
-    from topics.trainer.run import model_from_checkpoint, step_from_checkpoint, train_run
+    from topics.trainer.step_loop import train_run
 
     train_run(tiny_config(method_options={"decision": "path-sum"}), tiny_synthetic, tmp_path / "run", 0, 0)
     proto, report = export_checkpoint(tmp_path / "run" / "step0.pt", tmp_path / "m.onnx", ExportConfig(parity_images=2), tiny_synthetic)
@@ -164,9 +168,9 @@ def test_path_sum_export_passes_parity_and_decides_as_the_trainer(tiny_synthetic
     assert {n.op_type for n in proto.graph.node} <= ALLOWED_OPS
     meta = ModelMetadata.from_props(session(tmp_path / "m.onnx").get_modelmeta().custom_metadata_map)
     assert meta.preprocessing["decision"] == "path-sum"
-    record = load_checkpoint(tmp_path / "run" / "step0.pt")
-    space, method, _ = step_from_checkpoint(record)
-    model = model_from_checkpoint(record).eval()
+    checkpoint = Checkpoint.load(tmp_path / "run" / "step0.pt")
+    space, method = checkpoint.class_space(), checkpoint.method()
+    model = checkpoint.build_model().eval()
     image = read_image(find_samples(tiny_synthetic, "cityscapes", "val")[0].image)
     labels, confidence, _ = session(tmp_path / "m.onnx").run(None, {"image": image[None]})
     tensor = (torch.from_numpy(image).permute(2, 0, 1)[None].float() / 255 - torch.from_numpy(IMAGENET_MEAN).view(1, 3, 1, 1)) \

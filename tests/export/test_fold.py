@@ -10,7 +10,6 @@ import torch
 from onnx import TensorProto, helper
 
 from topics.export.fold import GraphBuilder, euclidean_head, hyperbolic_head
-from topics.trainer import poincare
 from topics.trainer.heads import HyperbolicHead
 
 

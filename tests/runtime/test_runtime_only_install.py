@@ -7,14 +7,16 @@ from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
+pytestmark = pytest.mark.slow  # a fresh venv and a pip install
 
 
 @pytest.fixture(scope="module")
-def runtime_venv(tmp_path_factory) -> Path:
+def runtime_venv(tmp_path_factory, built_wheel) -> Path:
+    """A fresh venv with the plain install: the project's wheel (what ``pip install .`` builds, here
+    without the repository's build outputs) and its runtime dependencies."""
     venv = tmp_path_factory.mktemp("runtime-only") / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
-    install = subprocess.run([str(venv / "bin" / "pip"), "install", "--quiet", "--disable-pip-version-check", str(REPO)],
+    install = subprocess.run([str(venv / "bin" / "pip"), "install", "--quiet", "--disable-pip-version-check", str(built_wheel)],
                              capture_output=True, text=True, timeout=900)
     assert install.returncode == 0, install.stderr[-3000:]
     return venv

@@ -38,6 +38,11 @@ def test_unknown_preset_keys_and_bad_values_are_one_line_errors(tmp_path, capsys
     code, _, err = dry_run(["--steps", "two"], capsys)
     assert code == 2 and "--steps must look like A:B" in err
     code, _, err = dry_run(["--method", "magic"], capsys)
+    assert code == 2 and "'magic' is not one of 'topics', 'finetune'" in err and err.count("\n") == 1
+    code, _, err = dry_run(["--head", "spherical"], capsys)
+    assert code == 2 and "'spherical' is not one of 'hyperbolic', 'euclidean'" in err
+    preset.write_text('method = "magic"\n')
+    code, _, err = dry_run(["--config", str(preset)], capsys)
     assert code == 2 and "unknown method 'magic'" in err
     preset.write_text("[schedule\n")
     code, _, err = dry_run(["--config", str(preset)], capsys)

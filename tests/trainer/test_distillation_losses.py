@@ -2,10 +2,10 @@
 
 import math
 
+import geoopt.manifolds.stereographic.math as pm
 import pytest
 import torch
 
-import geoopt.manifolds.stereographic.math as pm
 from topics.trainer.radius_loss import old_class_mask, radius_loss
 from topics.trainer.relation_loss import offset_plane_distances, relation_loss, relation_positives
 

@@ -7,9 +7,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import torch
 
-from topics.trainer.checkpoint import load_checkpoint
+from topics.trainer.checkpoint import Checkpoint
+
+pytestmark = pytest.mark.slow  # torchrun with 2 processes, and a single-process run to compare
 
 # At the default rates this tiny model is chaotic: even 1 versus 2 threads in one process drift
 # apart within a few iterations. A small rate keeps rounding differences at rounding size: the
@@ -41,7 +44,7 @@ def train(args, distributed: bool, env) -> subprocess.CompletedProcess:
 def close(a_path, b_path, atol, statistics_rtol=1e-3):
     """Weights within ``atol`` (+ 1e-3 relative); batch-norm running statistics, which average
     activations rather than integrate gradients, within ``statistics_rtol``."""
-    a, b = load_checkpoint(a_path)["model"], load_checkpoint(b_path)["model"]
+    a, b = Checkpoint.load(a_path).weights, Checkpoint.load(b_path).weights
     for name in a:
         rtol = statistics_rtol if name.endswith(("running_mean", "running_var")) else 1e-3
         torch.testing.assert_close(b[name].float(), a[name].float(), rtol=rtol, atol=atol, msg=f"{b_path.name} {name}")

@@ -1,9 +1,9 @@
 import math
 
+import geoopt
 import pytest
 import torch
 
-import geoopt
 from topics.trainer import poincare
 from topics.trainer.heads import EuclideanHead, HyperbolicHead, NewClassInit
 from topics.trainer.optim import RiemannianSGD, build_optimizer, poly_lambda

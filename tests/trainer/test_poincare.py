@@ -3,11 +3,11 @@ Möbius-addition formula, and closed forms."""
 
 import math
 
+import geoopt.manifolds.stereographic.math as pm
 import numpy as np
 import pytest
 import torch
 
-import geoopt.manifolds.stereographic.math as pm
 from topics.trainer import poincare
 
 CURVATURES = [0.1, 1.0, 2.0, 5.0]

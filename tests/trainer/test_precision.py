@@ -7,18 +7,16 @@ import torch
 
 from topics.errors import ConfigError
 from topics.trainer import engine, precision
-from topics.trainer.checkpoint import load_checkpoint
-from topics.trainer.config import ModelConfig, RunConfig
+from topics.trainer.checkpoint import Checkpoint
 from topics.trainer.model import SegmentationNet
 from topics.trainer.precision import Precision, autocast, resolve_precision
-from topics.trainer.run import train_run
-
-TINY_MODEL = ModelConfig(width=8, aspp_channels=16, embed_dim=8, aspp_rates=(1, 2, 3))
+from topics.trainer.run_config import RunConfig
+from topics.trainer.step_loop import train_run
 
 
 @pytest.mark.parametrize("head", ["hyperbolic", "euclidean"])
-def test_under_bf16_the_body_runs_in_bf16_and_the_head_in_float32(head):
-    model = SegmentationNet(ModelConfig(**{**TINY_MODEL.__dict__, "head": head}), 5)
+def test_under_bf16_the_body_runs_in_bf16_and_the_head_in_float32(head, tiny_config):
+    model = SegmentationNet(tiny_config(model={"head": head}).model, 5)
     with autocast(Precision.BF16):
         out = model(torch.randn(2, 3, 32, 64))
     assert out.features[0].dtype == torch.bfloat16, "the backbone computes in bf16"
@@ -45,9 +43,9 @@ def test_a_bf16_step_trains_with_float32_weights_and_checkpoint(tiny_synthetic, 
     assert all(p.dtype == torch.float32 for p in after.values()), "weights stay float32"
     assert not torch.equal(before["backbone.stem.0.0.weight"], after["backbone.stem.0.0.weight"]), "the body learns"
     assert not torch.equal(before["head.offsets"], after["head.offsets"]), "the head learns"
-    record = load_checkpoint(run / "step0.pt")
-    assert record["config"]["schedule"]["precision"] == "bf16"
-    assert all(t.dtype in (torch.float32, torch.int64) for t in record["model"].values())
+    checkpoint = Checkpoint.load(run / "step0.pt")
+    assert checkpoint.config.schedule.precision is Precision.BF16
+    assert all(t.dtype in (torch.float32, torch.int64) for t in checkpoint.weights.values())
 
 
 def test_auto_takes_bf16_only_where_the_cpu_has_bf16_units(monkeypatch):

@@ -7,10 +7,11 @@ import torch
 
 from topics.errors import CheckFailedError, CheckpointError, ConfigError
 from topics.trainer import engine
-from topics.trainer.checkpoint import load_checkpoint, save_checkpoint
+from topics.trainer.checkpoint import Checkpoint, write_payload
 from topics.trainer.cli import eval_app, train_app
 from topics.trainer.methods.topics import Topics
-from topics.trainer.run import train_run
+from topics.trainer.step_loop import train_run
+
 
 @pytest.fixture
 def preset(tiny_preset):
@@ -67,21 +68,21 @@ def test_interrupted_step_resumes_from_its_last_epoch_and_ends_identically(tiny_
     monkeypatch.setattr(engine, "_iteration", interrupt_in_second_epoch)
     with pytest.raises(KeyboardInterrupt):
         train_run(config, tiny_synthetic, tmp_path / "resumed", 0, 0)
-    partial = load_checkpoint(tmp_path / "resumed" / "step0.partial.pt")
-    assert partial["epoch"] == 1 and not partial["complete"]
+    partial = Checkpoint.load(tmp_path / "resumed" / "step0.partial.pt")
+    assert partial.epoch == 1 and not partial.complete
     monkeypatch.setattr(engine, "_iteration", original)
     train_run(config, tiny_synthetic, tmp_path / "resumed", 0, 0)
-    straight = load_checkpoint(tmp_path / "straight" / "step0.pt")["model"]
-    resumed = load_checkpoint(tmp_path / "resumed" / "step0.pt")["model"]
+    straight = Checkpoint.load(tmp_path / "straight" / "step0.pt").weights
+    resumed = Checkpoint.load(tmp_path / "resumed" / "step0.pt").weights
     for name in straight:
         torch.testing.assert_close(resumed[name], straight[name], rtol=0, atol=1e-6)
 
 
 def load_samples_count(data, config):
-    from topics.trainer.run import resolve_plan
+    from topics.trainer.plan import resolve_plan
 
     plan = resolve_plan(config, data, None)
-    return plan.subsets[0]
+    return plan.steps[0].images
 
 
 def test_a_nan_loss_stops_with_a_clear_error_and_keeps_the_last_good_checkpoint(tiny_synthetic, tiny_config, tmp_path, monkeypatch):
@@ -100,7 +101,7 @@ def test_a_nan_loss_stops_with_a_clear_error_and_keeps_the_last_good_checkpoint(
     monkeypatch.setattr(Topics, "loss", nan_in_second_epoch)
     with pytest.raises(CheckFailedError, match=r"training diverged at step 0, epoch 2, iteration 1: tree_min = nan"):
         train_run(config, tiny_synthetic, tmp_path / "run", 0, 0)
-    assert load_checkpoint(tmp_path / "run" / "step0.partial.pt")["epoch"] == 1
+    assert Checkpoint.load(tmp_path / "run" / "step0.partial.pt").epoch == 1
     assert not (tmp_path / "run" / "step0.pt").exists()
 
 
@@ -135,8 +136,8 @@ def test_data_without_a_step_class_is_refused(tiny_synthetic, preset, tmp_path, 
     import shutil
 
     shutil.copytree(tiny_synthetic, data)
-    from PIL import Image
     import numpy as np
+    from PIL import Image
 
     for label in data.glob("gtFine/train/*/*_labelIds.png"):  # erase every fence
         ids = np.array(Image.open(label))
@@ -147,7 +148,7 @@ def test_data_without_a_step_class_is_refused(tiny_synthetic, preset, tmp_path, 
 
 
 def test_truncated_checkpoint_and_code_pickle_are_refused_by_topics_eval(tiny_synthetic, tmp_path, run_cli):
-    save_checkpoint(tmp_path / "c.pt", {"step": 0})
+    write_payload(tmp_path / "c.pt", {"step": 0})
     (tmp_path / "cut.pt").write_bytes((tmp_path / "c.pt").read_bytes()[:100])
     code, _, err = run_cli(eval_app, [str(tmp_path / "cut.pt"), "--data", str(tiny_synthetic)])
     assert code == 2 and "not a readable checkpoint" in err and err.count("\n") == 1

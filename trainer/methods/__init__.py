@@ -5,19 +5,22 @@ from __future__ import annotations
 from typing import Any
 
 from topics.errors import ConfigError
+from topics.trainer.choices import MethodName
 from topics.trainer.methods.awt import MiBAWT
-from topics.trainer.methods.base import Method, StepContext
+from topics.trainer.methods.base import FlatMethod, Method, StepContext, TrainingStep
 from topics.trainer.methods.dkd import DKD
 from topics.trainer.methods.finetune import FineTune
 from topics.trainer.methods.joint import Joint
-from topics.trainer.methods.microseg import MicroSeg
 from topics.trainer.methods.mib import MiB
+from topics.trainer.methods.microseg import MicroSeg
 from topics.trainer.methods.plop import PLOP
 from topics.trainer.methods.topics import Topics
 
 METHODS: dict[str, type[Method]] = {m.name: m for m in (Topics, FineTune, Joint, MiB, PLOP, MiBAWT, DKD, MicroSeg)}
+if set(METHODS) != {name.value for name in MethodName}:  # the command line offers MethodName
+    raise ImportError(f"topics.trainer.choices.MethodName lists {[n.value for n in MethodName]}, the registry {list(METHODS)}")
 
-__all__ = ["METHODS", "Method", "StepContext", "make_method", "method_options_class"]
+__all__ = ["METHODS", "FlatMethod", "Method", "StepContext", "TrainingStep", "make_method", "method_class"]
 
 
 def method_class(name: str) -> type[Method]:
@@ -25,10 +28,6 @@ def method_class(name: str) -> type[Method]:
         return METHODS[name]
     except KeyError:
         raise ConfigError(f"unknown method {name!r}; choose one of: {', '.join(METHODS)}") from None
-
-
-def method_options_class(name: str) -> type:
-    return method_class(name).Options
 
 
 def make_method(name: str, options: Any) -> Method:

@@ -18,9 +18,9 @@ import torch.nn.functional as F
 from torch import Tensor
 
 from topics.errors import ConfigError
-from topics.trainer.config import HeadKind
+from topics.trainer.choices import HeadKind
 from topics.trainer.heads import EuclideanHead, NewClassInit
-from topics.trainer.methods.base import Method, StepContext
+from topics.trainer.methods.base import FlatMethod, StepContext
 from topics.trainer.methods.mib import mib_loss
 from topics.trainer.model import NetOutput, SegmentationNet
 
@@ -69,12 +69,11 @@ def channel_attribution(old_model: SegmentationNet, data: Any, new_classes: list
     return torch.stack(maps).mean(dim=0).amax(dim=(1, 2))
 
 
-class MiBAWT(Method):
+class MiBAWT(FlatMethod):
     name = "mib-awt"
     Options = AWTOptions
     default_head = HeadKind.EUCLIDEAN
 
-    flat_classes = True
 
     def init_new_classes(self, model: SegmentationNet, ctx: StepContext) -> None:
         model.grow([-1] * len(ctx.step.new_classes), NewClassInit.ORIGIN, ctx.generator)

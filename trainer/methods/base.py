@@ -1,20 +1,24 @@
 """The contract every CISS method implements, and what the trainer hands it for one step.
 
-The training loop never branches on a method's name: it asks the method for its class space
-(``flat``), for how new classes start (``init_new_classes``), for anything to precompute before
-the step (``prepare``), for the loss of a batch (``loss``) and for predictions (``decide``).
+The training loop never branches on a method's name: it asks the method for its class space per
+step (``class_spaces``), for the steps it trains and on which images (``training_steps``), for how
+new classes start (``init_new_classes``), for anything to precompute before the step
+(``prepare``), for the loss of a batch (``loss``) and for predictions (``decide``).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
+import numpy as np
 import torch
 from torch import Tensor
 
 from topics.protocol import ProtocolStep
-from topics.trainer.config import HeadKind
+from topics.trainer.choices import HeadKind
+from topics.trainer.config import OptimConfig, ScheduleConfig
 from topics.trainer.decision import DecisionRule, decide_at
 from topics.trainer.heads import NewClassInit
 from topics.trainer.hierarchy import Hierarchy
@@ -52,23 +56,39 @@ class StepContext:
         return torch.tensor(self.previous.candidates, dtype=torch.long)
 
 
+@dataclass(frozen=True, eq=False)
+class TrainingStep:
+    """One step as a method trains it: its class space, its training images (indices into the
+    training samples), its epochs and its learning rate."""
+
+    space: ProtocolStep
+    images: np.ndarray
+    epochs: int
+    lr: float
+
+
 class Method:
     """Base class: override what differs. ``Options`` is the method's frozen options dataclass."""
 
     name: ClassVar[str]
     Options: ClassVar[type]
-    joint: ClassVar[bool] = False  # True: train the last step's classes offline, in one step
     default_head: ClassVar[HeadKind] = HeadKind.HYPERBOLIC  # used unless the user picks a head
     exportable: ClassVar[bool] = True  # False: its decision needs more than topics-export folds
-    flat_classes: ClassVar[bool] = False  # True: one channel per labelled class, no taxonomy nodes
 
     def __init__(self, options: Any) -> None:
         self.options = options
 
-    @property
-    def flat(self) -> bool:
-        """True: one channel per labelled class and no taxonomy nodes (flat classifiers)."""
-        return self.flat_classes
+    def class_spaces(self, steps: tuple[ProtocolStep, ...]) -> tuple[ProtocolStep, ...]:
+        """The class space of every step this method trains, from the protocol's ``steps``
+        (default: the taxonomy's nodes, one step per protocol step)."""
+        return steps
+
+    def training_steps(self, steps: tuple[ProtocolStep, ...], images: Sequence[np.ndarray], all_images: np.ndarray,
+                       schedule: ScheduleConfig, optim: OptimConfig) -> tuple[TrainingStep, ...]:
+        """What the run trains: per protocol step its class space on that step's ``images``
+        (``all_images``: every training image the protocol may use), epochs and learning rate."""
+        return tuple(TrainingStep(space, subset, schedule.epochs(space.step), optim.lr(space.step))
+                     for space, subset in zip(self.class_spaces(steps), images))
 
     def init_new_classes(self, model: SegmentationNet, ctx: StepContext) -> None:
         """Append the step's new channels to the head (default: offsets at the origin)."""
@@ -100,3 +120,10 @@ class Method:
         """Predicted channel per pixel (B, H, W) at ``size`` from logits at the output stride, as
         the exported model decides (``topics.trainer.decision.decide_at``)."""
         return decide_at(logits, size, ctx.decode, ctx.candidates, self.decision_rule)[0]
+
+
+class FlatMethod(Method):
+    """A flat classifier: one channel per labelled class, no taxonomy nodes."""
+
+    def class_spaces(self, steps: tuple[ProtocolStep, ...]) -> tuple[ProtocolStep, ...]:
+        return tuple(step.flattened() for step in steps)

@@ -19,14 +19,14 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from topics.datasets import IGNORE_INDEX
 from topics.errors import ConfigError
+from topics.label_specs import IGNORE_INDEX
 from topics.trainer.aspp import interpolate_like
-from topics.trainer.config import HeadKind
+from topics.trainer.choices import HeadKind
 from topics.trainer.heads import EuclideanHead, NewClassInit
-from topics.trainer.methods.base import Method, StepContext
+from topics.trainer.methods.base import FlatMethod, StepContext
+from topics.trainer.methods.flat_losses import channel_bce
 from topics.trainer.model import NetOutput, SegmentationNet
-from topics.trainer.reduction import masked_mean
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -37,12 +37,6 @@ class DKDOptions:
     freeze_bn: bool = True
 
 
-def _bce(logits: Tensor, targets: Tensor, valid: Tensor) -> Tensor:
-    """Σ over channels of the mean over valid pixels of the binary cross-entropy."""
-    per_pixel = F.binary_cross_entropy_with_logits(logits, targets, reduction="none").sum(dim=1)
-    return masked_mean(per_pixel, valid)
-
-
 def decomposed(embedding: Tensor, head: EuclideanHead, channels: slice, size) -> tuple[Tensor, Tensor]:
     """(p, n) for ``channels`` at label size: the embedding against the positive / negative weights."""
     weight = head.weight[channels][:, :, None, None]
@@ -50,13 +44,12 @@ def decomposed(embedding: Tensor, head: EuclideanHead, channels: slice, size) ->
             interpolate_like(F.conv2d(embedding, weight.clamp_max(0)), size))
 
 
-class DKD(Method):
+class DKD(FlatMethod):
     name = "dkd"
     Options = DKDOptions
     default_head = HeadKind.EUCLIDEAN
     exportable = False
 
-    flat_classes = True
 
     def init_new_classes(self, model: SegmentationNet, ctx: StepContext) -> None:
         new = list(ctx.step.new_classes)
@@ -90,17 +83,17 @@ class DKD(Method):
         targets = (labels[:, None] == torch.tensor(new)[None, :, None, None]).float()
         head = model.head
         aux = interpolate_like(F.conv2d(out.embedding.detach(), head.weight[:1, :, None, None], head.bias[:1]), size)
-        terms = {"bce": _bce(logits[:, new], targets, valid), "ac": self.options.ac_weight * _bce(aux, torch.zeros_like(aux), valid)}
+        terms = {"bce": channel_bce(logits[:, new], targets, valid), "ac": self.options.ac_weight * channel_bce(aux, torch.zeros_like(aux), valid)}
         if old_out is None:
             return terms
         old = slice(1, ctx.step.num_old)
         old_logits = old_out.full_logits(size)
-        terms["kd"] = self.options.kd_weight * _bce(logits[:, old], torch.sigmoid(old_logits[:, old]).detach(), valid)
+        terms["kd"] = self.options.kd_weight * channel_bce(logits[:, old], torch.sigmoid(old_logits[:, old]).detach(), valid)
         p, n = decomposed(out.embedding, head, old, size)
         with torch.no_grad():
             p_old, n_old = decomposed(old_out.embedding, ctx.old_model.head, old, size)
-        terms["dkd_pos"] = self.options.dkd_weight * _bce(p, torch.sigmoid(p_old), valid)
-        terms["dkd_neg"] = self.options.dkd_weight * _bce(n, torch.sigmoid(n_old), valid)
+        terms["dkd_pos"] = self.options.dkd_weight * channel_bce(p, torch.sigmoid(p_old), valid)
+        terms["dkd_neg"] = self.options.dkd_weight * channel_bce(n, torch.sigmoid(n_old), valid)
         return terms
 
     def decide(self, logits: Tensor, size: tuple[int, int], ctx: StepContext) -> Tensor:

@@ -1,4 +1,4 @@
-"""Losses of flat (one channel per class) CISS baselines, shared by MiB, PLOP and AWT.
+"""Losses of flat (one channel per class) CISS baselines, shared by MiB, PLOP, AWT, DKD and MicroSeg.
 
 Shapes: logits (B, C, H, W) at label resolution; labels (B, H, W) long, 255 = ignore. Channel 0 is
 the background; the first ``num_old`` channels existed at the previous step.
@@ -10,7 +10,8 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from topics.datasets import IGNORE_INDEX
+from topics.label_specs import IGNORE_INDEX
+from topics.trainer.model import NetOutput
 from topics.trainer.reduction import global_mean, masked_mean
 
 
@@ -47,3 +48,19 @@ def unbiased_distillation(logits: Tensor, old_logits: Tensor, valid: Tensor) -> 
     targets = torch.softmax(old_logits, dim=1)
     per_pixel = -(targets * log_tilde).sum(dim=1) / num_old
     return masked_mean(per_pixel, valid)
+
+
+def channel_bce(logits: Tensor, targets: Tensor, valid: Tensor) -> Tensor:
+    """Σ over channels of the mean over valid pixels of the binary cross-entropy.
+
+    logits, targets: (B, C, H, W), targets in [0, 1]; valid: (B, H, W) bool."""
+    per_pixel = F.binary_cross_entropy_with_logits(logits, targets, reduction="none").sum(dim=1)
+    return masked_mean(per_pixel, valid)
+
+
+def flat_cross_entropy(out: NetOutput, labels: Tensor) -> Tensor:
+    """Softmax cross-entropy over all channels of ``out`` at label size, mean over non-ignored
+    pixels of the global batch (fine-tuning and flat joint training). labels: (B, H, W)."""
+    logits = out.full_logits(labels.shape[-2:])
+    total = F.cross_entropy(logits, labels, ignore_index=IGNORE_INDEX, reduction="sum")
+    return global_mean(total, (labels != IGNORE_INDEX).sum())

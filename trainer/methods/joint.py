@@ -10,12 +10,15 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
 from torch import Tensor
 
+from topics.protocol import ProtocolStep
+from topics.trainer.config import OptimConfig, ScheduleConfig
 from topics.trainer.decision import DecisionRule
 from topics.trainer.hierarchy_rules import HierarchyRules
-from topics.trainer.methods.base import Method, StepContext
-from topics.trainer.methods.finetune import flat_cross_entropy
+from topics.trainer.methods.base import Method, StepContext, TrainingStep
+from topics.trainer.methods.flat_losses import flat_cross_entropy
 from topics.trainer.model import NetOutput, SegmentationNet
 
 
@@ -33,11 +36,19 @@ def joint_epochs(incremental_iterations: Sequence[int], images: int, batch_size:
 class Joint(Method):
     name = "joint"
     Options = JointOptions
-    joint = True
 
-    @property
-    def flat(self) -> bool:
-        return not self.options.hierarchical
+    def class_spaces(self, steps: tuple[ProtocolStep, ...]) -> tuple[ProtocolStep, ...]:
+        """One step: the last step's classes (taxonomy nodes, or flat), all labelled, nothing old."""
+        last = steps[-1] if self.options.hierarchical else steps[-1].flattened()
+        return (last.as_joint(),)
+
+    def training_steps(self, steps: tuple[ProtocolStep, ...], images: Sequence[np.ndarray], all_images: np.ndarray,
+                       schedule: ScheduleConfig, optim: OptimConfig) -> tuple[TrainingStep, ...]:
+        """One step on every image, at the base learning rate, for as many iterations as the
+        incremental run would take over its steps' ``images``."""
+        iterations = [schedule.epochs(step.step) * max(1, len(subset) // schedule.batch_size) for step, subset in zip(steps, images)]
+        epochs = joint_epochs(iterations, len(all_images), schedule.batch_size)
+        return (TrainingStep(self.class_spaces(steps)[0], all_images, epochs, optim.lr(0)),)
 
     @property
     def decision_rule(self) -> DecisionRule:

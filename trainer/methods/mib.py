@@ -15,11 +15,11 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
-from topics.datasets import IGNORE_INDEX
 from topics.errors import ConfigError
-from topics.trainer.config import HeadKind
+from topics.label_specs import IGNORE_INDEX
+from topics.trainer.choices import HeadKind
 from topics.trainer.heads import EuclideanHead, NewClassInit
-from topics.trainer.methods.base import Method, StepContext
+from topics.trainer.methods.base import FlatMethod, StepContext
 from topics.trainer.methods.flat_losses import cross_entropy, unbiased_cross_entropy, unbiased_distillation
 from topics.trainer.model import NetOutput, SegmentationNet
 
@@ -59,12 +59,11 @@ def mib_loss(out: NetOutput, old_out: NetOutput | None, labels: Tensor, ctx: Ste
     return terms
 
 
-class MiB(Method):
+class MiB(FlatMethod):
     name = "mib"
     Options = MiBOptions
     default_head = HeadKind.EUCLIDEAN
 
-    flat_classes = True
 
     def init_new_classes(self, model: SegmentationNet, ctx: StepContext) -> None:
         if self.options.background_init:

@@ -23,11 +23,11 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from topics.data.proposals import superpixels
-from topics.datasets import IGNORE_INDEX
 from topics.errors import ConfigError
-from topics.trainer.config import HeadKind
-from topics.trainer.methods.base import Method, StepContext
-from topics.trainer.methods.dkd import _bce
+from topics.label_specs import IGNORE_INDEX
+from topics.trainer.choices import HeadKind
+from topics.trainer.methods.base import FlatMethod, StepContext
+from topics.trainer.methods.flat_losses import channel_bce
 from topics.trainer.model import NetOutput, SegmentationNet
 
 
@@ -57,13 +57,12 @@ def region_logits(head: nn.Module, embedding: Tensor, regions: Tensor, count: in
     return torch.einsum("bcr,bnr->bcn", per_region, one_hot).view(batch, -1, *embedding.shape[2:])
 
 
-class MicroSeg(Method):
+class MicroSeg(FlatMethod):
     name = "microseg"
     Options = MicroSegOptions
     default_head = HeadKind.EUCLIDEAN
     exportable = False
 
-    flat_classes = True
 
     def outputs(self, model: SegmentationNet, images: Tensor, out: NetOutput) -> NetOutput:
         regions = region_ids(images, out.embedding.shape[-2:], self.options.proposals)
@@ -96,4 +95,4 @@ class MicroSeg(Method):
                 labels = torch.where(take, predicted + 1, labels)
         valid = labels != IGNORE_INDEX
         targets = F.one_hot(labels.clamp_max(ctx.step.num_classes - 1), ctx.step.num_classes).permute(0, 3, 1, 2).float()
-        return {"bce": _bce(out.full_logits(size), targets, valid)}
+        return {"bce": channel_bce(out.full_logits(size), targets, valid)}

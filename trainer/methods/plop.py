@@ -22,10 +22,11 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from topics.datasets import IGNORE_INDEX
 from topics.errors import ConfigError
-from topics.trainer.config import HeadKind
-from topics.trainer.methods.base import Method, StepContext
+from topics.evenly_spaced import evenly_spaced_indices
+from topics.label_specs import IGNORE_INDEX
+from topics.trainer.choices import HeadKind
+from topics.trainer.methods.base import FlatMethod, StepContext
 from topics.trainer.methods.flat_losses import cross_entropy
 from topics.trainer.methods.mib import background_init
 from topics.trainer.model import NetOutput, SegmentationNet
@@ -69,12 +70,11 @@ def local_pod(features: list[Tensor], old_features: list[Tensor], factor: float)
     return factor * torch.stack(distances).mean()
 
 
-class PLOP(Method):
+class PLOP(FlatMethod):
     name = "plop"
     Options = PLOPOptions
     default_head = HeadKind.EUCLIDEAN
 
-    flat_classes = True
 
     def init_new_classes(self, model: SegmentationNet, ctx: StepContext) -> None:
         background_init(model, ctx)
@@ -87,8 +87,8 @@ class PLOP(Method):
             return
         num_old = ctx.step.num_old
         values: list[list[float]] = [[] for _ in range(num_old)]
-        for index in np.linspace(0, len(data) - 1, num=min(len(data), self.options.median_images)).astype(int):
-            image, label = data[int(index)]
+        for index in evenly_spaced_indices(len(data), self.options.median_images):
+            image, label = data[index]
             logits = ctx.old_model(image[None]).full_logits(label.shape)[0:1]
             entropy, predicted = normalized_entropy(logits)[0], logits[0].argmax(dim=0)
             background = label == 0

@@ -1,4 +1,4 @@
-"""The datasets the toolkit knows: their label tables and which ids mean void (background).
+"""Label specs of the datasets the toolkit knows: their label tables and which ids mean void (background).
 
 A taxonomy maps its leaves to the ids of one of these datasets; ids that exist in the dataset but
 not in the taxonomy are ignored (255) in training and evaluation.
