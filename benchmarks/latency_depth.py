@@ -2,7 +2,9 @@
 
 Trees: Cityscapes H2, H4 and H6 (20 classes each), and generated trees over the 111 Mapillary
 classes + void: a flat one (depth 1, the class-count reference) and deeper, wider ones of depth 8
-and 10 with about 150 nodes. Every model has all classes of its tree (one task) and the same
+and 10 with about 150 nodes; and, for class-count scaling at a fixed depth, generated depth-4
+trees over the first 19, 39, 79 and 111 Mapillary classes + void (20 … 112 classes, nodes = 1.35 ×
+classes). Every model has all classes of its tree (one task) and the same
 network; weights are random (latency does not depend on them). End to end = the exported model on
 a 256x512 image; head only = the folded head + decision from the embedding. Variants run
 interleaved in rounds; medians. Targets: H6 / H2 <= 1.03; depth-10 150-node / H2 <= 1.10.
@@ -24,6 +26,7 @@ from onnx import TensorProto, helper
 from topics.export.decode_plan import plan_decode
 from topics.export.exporter import build_onnx
 from topics.export.fold import GraphBuilder, decision, hyperbolic_head
+from topics.label_specs import MAPILLARY
 from topics.onnx_session import cpu_session
 from topics.protocol import Protocol, Setting, plan_protocol
 from topics.taxonomy import Taxonomy, TaxonomyNode, load_taxonomy
@@ -32,14 +35,13 @@ from topics.trainer.config import ModelConfig
 from topics.trainer.model import SegmentationNet
 
 
-def generated_tree(depth: int, target_nodes: int, seed: int = 0) -> Taxonomy:
-    """A tree over the 111 Mapillary classes (+ void) of the given depth and about ``target_nodes``
-    nodes: a spine of depth − 1 internal nodes fixes the depth, the other internal nodes hang at
-    random below it, and the classes are spread over the internal nodes (each gets at least one)."""
-    from topics.label_specs import MAPILLARY
-
+def generated_tree(depth: int, target_nodes: int, seed: int = 0, classes: int = 111) -> Taxonomy:
+    """A tree over the first ``classes`` of the 111 Mapillary classes (+ void) of the given depth and
+    about ``target_nodes`` nodes: a spine of depth − 1 internal nodes fixes the depth, the other
+    internal nodes hang at random below it, and the classes are spread over the internal nodes
+    (each gets at least one)."""
     rng = np.random.default_rng(seed)
-    leaves = [l for l in MAPILLARY.labels if l.evaluated and l.id not in MAPILLARY.void_ids]
+    leaves = [l for l in MAPILLARY.labels if l.evaluated and l.id not in MAPILLARY.void_ids][:classes]
     nodes = [TaxonomyNode("void", None, tuple(MAPILLARY.void_ids))]
     if depth <= 1:
         return Taxonomy(name=f"flat-{len(leaves)}", dataset="mapillary", nodes=tuple(nodes + [TaxonomyNode(l.name, None, (l.id,)) for l in leaves]))
@@ -55,7 +57,11 @@ def generated_tree(depth: int, target_nodes: int, seed: int = 0) -> Taxonomy:
     hosts += [str(h) for h in rng.choice(internal, size=len(leaves) - len(hosts))]
     nodes += [TaxonomyNode(n, parent[n], ()) for n in internal]
     nodes += [TaxonomyNode(leaf.name, host, (leaf.id,)) for leaf, host in zip(leaves, hosts)]
-    return Taxonomy(name=f"depth{depth}", dataset="mapillary", nodes=tuple(nodes))
+    return Taxonomy(name=f"depth{depth}-{len(leaves) + 1}", dataset="mapillary", nodes=tuple(nodes))
+
+
+CLASS_COUNTS = (19, 39, 79, 111)
+"""Mapillary classes (+ void) of the fixed-depth class-count sweep."""
 
 
 def one_task_step(taxonomy: Taxonomy):
@@ -97,6 +103,7 @@ def main() -> None:
     height, width = (int(v) for v in args.size.split("x"))
     trees = {name: load_taxonomy(name, "cityscapes") for name in ("h2", "h4", "h6")}
     trees.update({"flat-112": generated_tree(1, 0), "depth8-150": generated_tree(8, 150, 1), "depth10-150": generated_tree(10, 150, 2)})
+    trees.update({f"depth4-c{n + 1}": generated_tree(4, round(1.35 * (n + 1)), 3, n) for n in CLASS_COUNTS})
     torch.manual_seed(0)
     config = ModelConfig()
     image = np.random.default_rng(0).integers(0, 256, (1, height, width, 3), dtype=np.uint8)
@@ -119,11 +126,24 @@ def main() -> None:
     for name, r in rows.items():
         print(f"{name:14s}{r['depth']:>6}{r['nodes']:>7}{r['classes']:>8}{r['end_to_end_ms']:>9.2f}{r['end_to_end_vs_h2']:>7.3f}{r['head_ms']:>9.2f}{r['head_vs_h2']:>7.3f}")
     print("targets: H6 / H2 <= 1.03 end to end; depth10-150 / H2 <= 1.10 end to end")
+    scaling = class_count_scaling(rows)
+    for name, r in scaling.items():
+        print(f"class-count scaling at depth 4: {name} ({r['classes']} classes) {r['end_to_end_vs_20']:.3f}x end to end, "
+              f"{r['head_vs_20']:.3f}x head + decision (target 112 classes <= 1.15x)")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"threads": args.threads, "size": [height, width], "rounds": args.rounds, "runs": args.runs, "trees": rows}, indent=1))
+        args.json.write_text(json.dumps({"threads": args.threads, "size": [height, width], "rounds": args.rounds, "runs": args.runs,
+                                         "trees": rows, "class_count_scaling_depth4": scaling}, indent=1))
     if args.plot:
         plot(rows, args.plot)
+
+
+def class_count_scaling(rows: dict) -> dict:
+    """The fixed-depth sweep against its 20-class tree: end-to-end and head + decision ratios."""
+    sweep = {name: r for name, r in rows.items() if name.startswith("depth4-c")}
+    reference = sweep[f"depth4-c{CLASS_COUNTS[0] + 1}"]
+    return {name: {"classes": r["classes"], "nodes": r["nodes"], "end_to_end_vs_20": r["end_to_end_ms"] / reference["end_to_end_ms"],
+                   "head_vs_20": r["head_ms"] / reference["head_ms"]} for name, r in sweep.items()}
 
 
 def plot(rows: dict, path: Path) -> None:

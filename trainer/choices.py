@@ -1,4 +1,4 @@
-"""The named choices of a training run — methods, heads, precisions, datasets — as Enums.
+"""The named choices of a training run — methods, model sizes, heads, precisions, datasets — as Enums.
 
 They import nothing heavy, so the command line offers them (``--method``, ``--head``, ...)
 without importing torch; ``topics.trainer.methods`` checks its registry against ``MethodName``.
@@ -20,6 +20,12 @@ class MethodName(str, Enum):
     MIB_AWT = "mib-awt"
     DKD = "dkd"
     MICROSEG = "microseg"
+
+
+class ModelSize(str, Enum):
+    SMALL = "small"
+    BASE = "base"
+    LARGE = "large"
 
 
 class HeadKind(str, Enum):

@@ -16,7 +16,7 @@ from typing import Optional
 import typer
 
 from topics.cli import make_app, parse_size, run_app, version_option
-from topics.trainer.choices import DatasetName, HeadKind, MethodName, Precision
+from topics.trainer.choices import DatasetName, HeadKind, MethodName, ModelSize, Precision
 
 train_app = make_app("Train the steps of a class-incremental protocol; one checkpoint per step.")
 eval_app = make_app("Evaluate a checkpoint on a split of a dataset.")
@@ -90,6 +90,8 @@ def train(
     crop: Optional[str] = typer.Option(None, help="Training crop HxW."),
     lr_base: Optional[float] = typer.Option(None, help="Learning rate of the base step."),
     lr_incremental: Optional[float] = typer.Option(None, help="Learning rate of incremental steps."),
+    model_size: Optional[ModelSize] = typer.Option(
+        None, help="Architecture preset (default: base); the README's table lists each one's cost and accuracy."),
     head: Optional[HeadKind] = typer.Option(None, help="Classifier head (default: the method's)."),
     curvature: Optional[float] = typer.Option(None, help="Ball curvature c."),
     threads: Optional[int] = typer.Option(None, help="CPU threads (shared by torchrun processes)."),
@@ -117,7 +119,7 @@ def train(
         schedule__epochs_incremental=epochs_incremental if epochs_incremental is not None else epochs,
         schedule__batch_size=batch_size, schedule__crop=list(parse_size(crop, "--crop")) if crop else None,
         schedule__threads=threads, schedule__precision=precision, optim__lr_base=lr_base, optim__lr_incremental=lr_incremental,
-        model__head=head, model__curvature=curvature,
+        model__size=model_size, model__head=head, model__curvature=curvature,
     )
     run_config = build_run_config(_preset(config), cli)
     if dry_run:

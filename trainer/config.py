@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from topics.errors import ConfigError
-from topics.trainer.choices import HeadKind, Precision
+from topics.trainer.choices import HeadKind, ModelSize, Precision
 
 
 def check_range(name: str, ok: bool, value: Any, allowed: str) -> None:
@@ -20,10 +20,23 @@ def check_range(name: str, ok: bool, value: Any, allowed: str) -> None:
         raise ConfigError(f"{name} = {value!r} is out of range; allowed: {allowed}")
 
 
+MODEL_SIZES: dict[ModelSize, dict[str, Any]] = {
+    ModelSize.SMALL: {"width": 8, "output_stride": 16, "aspp_channels": 64, "aspp_rates": [2, 4, 6], "embed_dim": 32},
+    ModelSize.BASE: {"width": 16, "output_stride": 8, "aspp_channels": 96, "aspp_rates": [3, 6, 9], "embed_dim": 64},
+    ModelSize.LARGE: {"width": 24, "output_stride": 8, "aspp_channels": 128, "aspp_rates": [3, 6, 9], "embed_dim": 96},
+}
+"""The architecture of each ``--model-size`` (the README's table has their cost and accuracy).
+``small`` runs the decoder at output stride 16 (ASPP rates halved, as DeepLabV3 does)."""
+
+
 @dataclass(frozen=True, kw_only=True)
 class ModelConfig:
-    """Network architecture (stored in the checkpoint; a disagreeing command-line value is an error)."""
+    """Network architecture (stored in the checkpoint; a disagreeing command-line value is an error).
 
+    ``size`` names the preset (``MODEL_SIZES``) the architecture was built from; settings given
+    explicitly beside it override the preset's (``build_run_config`` applies it)."""
+
+    size: ModelSize = ModelSize.BASE
     width: int = 16
     output_stride: int = 8
     aspp_channels: int = 96
@@ -44,6 +57,7 @@ class ModelConfig:
         if self.clip_radius is not None:
             check_range("model.clip_radius", 0.01 <= self.clip_radius <= 10, self.clip_radius, "0.01..10, or none")
         object.__setattr__(self, "head", HeadKind(self.head))
+        object.__setattr__(self, "size", ModelSize(self.size))
 
 
 @dataclass(frozen=True, kw_only=True)

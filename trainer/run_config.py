@@ -1,8 +1,9 @@
 """``RunConfig``, everything that defines a training run, and ``build_run_config``, the one way
 the command line, presets, benchmarks and tests turn layers of settings into one.
 
-Precedence: ``RunConfig`` defaults < the chosen method's defaults (its options, its head) < each
-layer in order (a preset file, then explicit options). Unknown keys are errors naming the key.
+Precedence: ``RunConfig`` defaults < the chosen method's defaults (its options, its head) < the
+architecture of the chosen ``model.size`` < each layer in order (a preset file, then explicit
+options). Unknown keys are errors naming the key.
 """
 
 from __future__ import annotations
@@ -13,9 +14,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from topics.config import config_from_dict, config_to_dict, merge_config
+from topics.errors import ConfigError
 from topics.label_specs import get_dataset
 from topics.trainer import distributed
-from topics.trainer.config import ModelConfig, OptimConfig, ScheduleConfig, check_range
+from topics.trainer.choices import ModelSize
+from topics.trainer.config import MODEL_SIZES, ModelConfig, OptimConfig, ScheduleConfig, check_range
 from topics.trainer.methods import method_class
 from topics.trainer.precision import resolve_precision
 
@@ -67,7 +70,16 @@ def build_run_config(*layers: dict[str, Any], where: str = "configuration") -> R
     model = merged.get("model")
     if not isinstance(model, dict) or "head" not in model:  # a non-table model section is reported by the merge
         merged = _union({"model": {"head": method_class(method).default_head.value}}, merged)
+    if isinstance(model, dict) and "size" in model:
+        merged = _union({"model": _size_preset(model["size"], where)}, merged)
     return merge_config(RunConfig(method=method), merged, where)
+
+
+def _size_preset(size: Any, where: str) -> dict[str, Any]:
+    try:
+        return dict(MODEL_SIZES[ModelSize(size)])
+    except ValueError:
+        raise ConfigError(f"{where}.model.size: {size!r} is not one of: {', '.join(s.value for s in ModelSize)}") from None
 
 
 def _union(base: dict, extra: dict) -> dict:

@@ -13,7 +13,7 @@ from pathlib import Path
 from topics.errors import ConfigError
 from topics.files import atomic_write_text, remove_stale_temporaries
 from topics.trainer import distributed
-from topics.trainer.choices import Precision
+from topics.trainer.choices import ModelSize, Precision
 from topics.trainer.run_config import RunConfig
 
 RESULT_NEUTRAL = ("threads", "eval_batch_size")
@@ -38,7 +38,8 @@ def check_run_dir(out: Path, config: RunConfig) -> None:
             atomic_write_text(record, json.dumps(mine, indent=1))
     distributed.barrier()
     theirs = json.loads(record.read_text(encoding="utf-8"))
-    theirs.get("schedule", {}).setdefault("precision", Precision.FP32.value)  # runs from before the setting
+    theirs.get("schedule", {}).setdefault("precision", Precision.FP32.value)  # runs from before these settings
+    theirs.get("model", {}).setdefault("size", ModelSize.BASE.value)
     diff = first_difference(_result_settings(theirs), _result_settings(mine))
     if diff:
         raise ConfigError(f"{out} holds a run with another configuration ({diff}); resume with the same options or use a new --out")

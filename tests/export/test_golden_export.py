@@ -1,9 +1,10 @@
 """Exports of committed checkpoints are byte-identical to what the toolkit wrote when they were made.
 
 The checkpoints under ``tests/fixtures/golden`` were trained by commit df4cd8d
-(``tests/fixtures/golden/make_checkpoints.py`` recreates them); the hashes are of that commit's
-exports. A refactoring must leave them unchanged; a deliberate change of the exported graph or
-metadata updates them in the same commit, saying why.
+(``tests/fixtures/golden/make_checkpoints.py`` recreates them). A refactoring must leave the
+hashes unchanged; a deliberate change of the exported graph or metadata updates them in the same
+commit, saying why. History: df4cd8d's exports, then the metadata's ``config.model`` gained
+``size`` (``--model-size``; "base" for checkpoints from before), the graph unchanged.
 """
 
 import hashlib
@@ -15,10 +16,10 @@ from topics.export.exporter import ExportConfig, export_checkpoint
 
 GOLDEN = Path(__file__).parents[1] / "fixtures" / "golden"
 EXPECTED = {
-    ("topics-14-1-step1.pt", None): "94d4fb5988cd8f98f810de4e7781cfb3381dccc8c581ec75eb598c3838e19d1b",
-    ("topics-14-1-step1.pt", (48, 80)): "9818ce885516678a3826c2c8a5637c6ce6abbdb12f443cd31400d87cc376bef0",
-    ("finetune-14-1-step1.pt", None): "c59cc080243ee2209639da15afd893f9857d6ace7c869569eeb959e306852b75",
-    ("finetune-14-1-step1.pt", (48, 80)): "42ede37679d494e0d87e3e44eaadc4ca4108b5b2f223c7fb48f1faabf3002a46",
+    ("topics-14-1-step1.pt", None): "3f1a9c43b70c472e187a901ddf2c1687288c5b9838b55a9191e859ac8cdcfc4c",
+    ("topics-14-1-step1.pt", (48, 80)): "1349d8b98c5dec53830b974e0f01b569b2bcfae8d5f84e74913247d91bfff378",
+    ("finetune-14-1-step1.pt", None): "f494d7e3028d94b648f804737dac5d8c17ab68ea0d52d691ffad2ddc07777ef4",
+    ("finetune-14-1-step1.pt", (48, 80)): "d5dc400986f08780fbda9bd4e50ceda67541ec461da36e0c1c0f37f1c89ca6dd",
 }
 
 
