@@ -9,13 +9,15 @@ over the quad's chosen candidates equals the exact argmax:
 - ``corner-top1``: the best candidate of each of the quad's 4 cells (4 slots);
 - ``corner-top2``: the best two of each cell (8 slots);
 - ``max-topK`` / ``mean-topK``: the K best by the maximum / the mean of the 4 cells' scores;
-- ``corner-top1+mean-top2``: both of the first and the best two by the mean (6 slots);
+- ``corner-top1+mean-topK``: both of the first and the K best by the mean (4 + K slots);
+- ``corner-top2+mean-top2``: the best two of each cell and the best two by the mean (10 slots);
 - ``max-topN`` with N = all candidates: the control, which must agree everywhere.
 
 Trained checkpoint and a random-weight twin, on val images at 256×512.
 
     .venv/bin/python benchmarks/decision_candidates.py --checkpoint runs/demo/topics-14-1/step5.pt \\
         --data runs/demo/data --json benchmarks/results/decision_candidates.json
+    (and --checkpoint runs/model-sizes/large/step5.pt --json .../decision_candidates_large.json)
 """
 
 from __future__ import annotations
@@ -75,14 +77,15 @@ def restricted_decision(scores: Tensor, size: tuple[int, int], rule: str) -> Ten
     return chosen[:, :, qy][:, :, :, qx].gather(1, best)[:, 0]
 
 
-RULES = ("corner-top1", "corner-top2", "max-top4", "mean-top4", "corner-top1+mean-top2")
+RULES = ("corner-top1", "corner-top2", "max-top4", "mean-top4", "corner-top1+mean-top2", "corner-top1+mean-top3",
+         "corner-top1+mean-top4", "corner-top2+mean-top2")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--checkpoint", type=Path, required=True)
     parser.add_argument("--data", type=Path, required=True)
-    parser.add_argument("--images", type=int, default=12)
+    parser.add_argument("--images", type=int, default=24)
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
     checkpoint = Checkpoint.load(args.checkpoint)
