@@ -167,6 +167,8 @@ class Checkpoint:
             )
         except KeyError as exc:
             raise CheckpointError(f"{where}: the checkpoint lacks its {exc.args[0]!r} entry") from None
+        except (TypeError, ValueError) as exc:  # e.g. a step that is not a number
+            raise CheckpointError(f"{where}: unusable checkpoint record ({exc})") from None
         except (ConfigError, TaxonomyError, ProtocolError) as exc:
             raise CheckpointError(f"{where}: unusable checkpoint record ({exc})") from None
 

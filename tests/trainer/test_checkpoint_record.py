@@ -41,6 +41,9 @@ def test_a_record_that_lacks_an_entry_or_holds_a_bad_config_is_a_checkpoint_erro
     write_payload(tmp_path / "b.pt", {**payload, "config": {**payload["config"], "method": "magic"}})
     with pytest.raises(CheckpointError, match="unknown method 'magic'"):
         Checkpoint.load(tmp_path / "b.pt")
+    write_payload(tmp_path / "d.pt", {**payload, "step": "first"})
+    with pytest.raises(CheckpointError, match="unusable checkpoint record"):
+        Checkpoint.load(tmp_path / "d.pt")
     write_payload(tmp_path / "c.pt", {**payload, "classes": payload["classes"][:-1]})
     with pytest.raises(CheckpointError, match="classes do not match"):
         Checkpoint.load(tmp_path / "c.pt").class_space()
