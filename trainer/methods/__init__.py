@@ -26,7 +26,7 @@ __all__ = ["METHODS", "FlatMethod", "Method", "StepContext", "TrainingStep", "ma
 def method_class(name: str) -> type[Method]:
     try:
         return METHODS[name]
-    except KeyError:
+    except (KeyError, TypeError):  # TypeError: not a name at all (e.g. a list in a preset)
         raise ConfigError(f"unknown method {name!r}; choose one of: {', '.join(METHODS)}") from None
 
 
