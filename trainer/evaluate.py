@@ -19,6 +19,7 @@ from topics.trainer.dataset import SegmentationSamples
 from topics.trainer.distributed import world_size
 from topics.trainer.methods.base import Method, StepContext
 from topics.trainer.model import SegmentationNet
+from topics.trainer.plan import Progress, no_progress
 
 
 @torch.no_grad()
@@ -65,20 +66,16 @@ def _same_size_batches(data: SegmentationSamples, batch_size: int):
         yield batch
 
 
-def evaluate_checkpoint(path: Path, data: Path, split: str = "val", progress: Callable[[str, int], object] | None = None) -> dict:
-    """Metrics of a checkpoint on a split of ``data`` (the step's evaluation mapping).
-    ``progress(description, total)`` -> a context manager with ``update(n)``, or None."""
+def evaluate_checkpoint(path: Path, data: Path, split: str = "val", progress: Progress = no_progress) -> dict:
+    """Metrics of a checkpoint on a split of ``data`` (the step's evaluation mapping)."""
     checkpoint = Checkpoint.load(path)
     space, method = checkpoint.class_space(), checkpoint.method()
     model = checkpoint.build_model()
     samples = find_samples(data, checkpoint.config.dataset, split)
     ctx = StepContext(space, None, None, torch.Generator())
     batch = checkpoint.config.schedule.eval_batch_size
-    if progress is None:
-        confusion = evaluate_confusion(model, method, ctx, samples, batch)
-    else:
-        with progress(f"evaluating {split}", len(samples)) as bar:
-            confusion = evaluate_confusion(model, method, ctx, samples, batch, bar.update)
+    with progress(f"evaluating {split}", len(samples)) as bar:
+        confusion = evaluate_confusion(model, method, ctx, samples, batch, bar.update)
     metrics = step_metrics(confusion, space)
     metrics["images"] = len(samples)
     return {"checkpoint": str(path), "step": space.step, "split": split, **metrics}

@@ -69,9 +69,10 @@ def _selected_steps(plan: RunPlan, first: int, last: int | None, out: Path) -> l
         raise ConfigError(f"--steps {first}:{last} is outside this protocol's steps 0:{numbers[-1]}")
     starts = [0] + [number + 1 for number in numbers[:-1]]
     selected = [i for i, (start, number) in enumerate(zip(starts, numbers)) if start <= last and first <= number]
-    if selected[0] > 0 and not step_path(out, numbers[selected[0] - 1]).is_file():
+    if selected[0] > 0:
         previous = step_path(out, numbers[selected[0] - 1])
-        raise CheckpointError(f"{previous}: step {numbers[selected[0]]} starts from the previous step's checkpoint, which is missing")
+        if not previous.is_file():
+            raise CheckpointError(f"{previous}: step {numbers[selected[0]]} starts from the previous step's checkpoint, which is missing")
     return selected
 
 
