@@ -26,6 +26,10 @@ def train(method: str, epochs: int, seed: int, args) -> dict:
     folder = args.out / f"{method.replace(' ', '_')}_e{epochs}_s{seed}"
     cmd = [str(Path(sys.executable).parent / "topics-train"), "--data", str(args.data), "--out", str(folder), "--protocol", "14-1",
            "--steps", "0:0", "--epochs-base", str(epochs), "--seed", str(seed), "--threads", str(args.threads), *METHODS[method]]
+    if args.crop:
+        cmd += ["--crop", args.crop]
+    if args.model_size:
+        cmd += ["--model-size", args.model_size]
     result = subprocess.run(cmd, capture_output=True, text=True)
     if result.returncode != 0:
         raise SystemExit(f"{folder.name} failed: {result.stderr.strip().splitlines()[-1] if result.stderr else result.returncode}")
@@ -64,6 +68,8 @@ def main() -> None:
     parser.add_argument("--epochs", type=int, nargs="+", default=[5, 10, 20, 40])
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--crop", help="training crop HxW (default: the trainer's)")
+    parser.add_argument("--model-size", help="architecture preset (default: the trainer's)")
     args = parser.parse_args()
     args.threads = max(1, 2 // args.jobs)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -73,7 +79,8 @@ def main() -> None:
     points: dict = {m: {} for m in METHODS}
     for (method, epochs, _), result in zip(jobs, results):
         points[method].setdefault(epochs, []).append(result)
-    lines = [f"Base-step mIoU (%) of 14-1 on {args.data} by epoch budget (seeds {' '.join(map(str, args.seeds))}, mean)", "",
+    lines = [f"Base-step mIoU (%) of 14-1 on {args.data} by epoch budget (seeds {' '.join(map(str, args.seeds))}, mean"
+             f"{', crop ' + args.crop if args.crop else ''}{', model ' + args.model_size if args.model_size else ''})", "",
              "| epochs | " + " | ".join(f"{m} holdout | {m} val" for m in METHODS) + " | TOPICS − flat (holdout) |",
              "|---|" + "---|---|" * len(METHODS) + "---|"]
     for epochs in sorted(args.epochs):

@@ -41,6 +41,9 @@ class Mode:
     protocols: tuple[str, ...]
     methods: tuple[str, ...]
     ablations: bool
+    height: int = 128
+    width: int = 256
+    crop: str = "64x128"
     curvatures: tuple[float, ...] = (0.1, 1.0, 2.0, 5.0, 10.0)
     taxonomies: tuple[str, ...] = ("h2", "h3a", "h4", "h4a", "h5a", "h6")
     schedule_ablation: bool = True
@@ -49,8 +52,11 @@ class Mode:
 QUICK = Mode(train=60, val=20, epochs_base=2, epochs_incremental=1, seeds=(0,), protocols=("14-1", "7-18h"),
              methods=("finetune", "mib", "topics"), ablations=True, curvatures=(1.0, 2.0, 5.0), taxonomies=("h2", "h6"),
              schedule_ablation=False)
-FULL = Mode(train=300, val=100, epochs_base=10, epochs_incremental=5, seeds=(0, 1, 2), protocols=PROTOCOLS,
+FULL = Mode(train=300, val=100, epochs_base=40, epochs_incremental=10, seeds=(0, 1, 2), protocols=PROTOCOLS,
             methods=METHODS, ablations=True)
+"""The benchmark scale: half-resolution scenes (128x256) and quarter crops, as the demo's 256x512 scenes
+and 128x256 crops scaled down 2x, so the whole run fits two hours on 2 cores (benchmarks/results/
+learning_curves.md shows what the base step gives at 20 to 160 epochs at this scale)."""
 
 
 @dataclass(frozen=True)
@@ -169,7 +175,8 @@ def run(experiment: Experiment, data: Path, out: Path, mode: Mode, log, threads:
             shutil.copy(source, folder / "step0.pt")
     cmd = [str(Path(sys.executable).parent / "topics-train"), "--data", str(data), "--out", str(folder), "--protocol", experiment.protocol,
            "--method", experiment.method, "--seed", str(experiment.seed), "--epochs-base", str(mode.epochs_base),
-           "--epochs-incremental", str(mode.epochs_incremental), "--threads", str(threads), *experiment.options]
+           "--epochs-incremental", str(mode.epochs_incremental), "--crop", mode.crop, "--threads", str(threads),
+           *experiment.options]
     if experiment.method in EUCLIDEAN and "--head" not in experiment.options:
         cmd += ["--head", "euclidean"]
     if experiment.preset:
@@ -329,8 +336,8 @@ def write_report(out: Path, mode: Mode, results: dict, args, plots: list[str], c
         "",
         f"Command: `{' '.join(sys.argv)}`  ",
         f"Mode: {'quick' if args.quick else 'full'}{'' if mode == (QUICK if args.quick else FULL) else ' (resized by command-line overrides)'}; "
-        f"{args.jobs} experiment(s) side by side; data: {mode.train} train + {mode.val} val synthetic images at 256x512 (seed 0); "
-        f"epochs: base {mode.epochs_base}, incremental {mode.epochs_incremental}; seeds: {', '.join(map(str, mode.seeds))}.  ",
+        f"{args.jobs} experiment(s) side by side; data: {mode.train} train + {mode.val} val synthetic images at {mode.height}x{mode.width} (seed 0), "
+        f"training crops {mode.crop}; epochs: base {mode.epochs_base}, incremental {mode.epochs_incremental}; seeds: {', '.join(map(str, mode.seeds))}.  ",
         f"Machine: {os.cpu_count()} CPUs, {platform_line()}; mIoU (%) on the val split after the last step (mean ± std over seeds).",
         "",
         "## Main table",
@@ -350,6 +357,17 @@ def write_report(out: Path, mode: Mode, results: dict, args, plots: list[str], c
     if notes:
         lines += ["", "## Notes on the claims", "", notes]
     (out / "report.md").write_text("\n".join(lines) + "\n")
+
+
+def check_image_size(data: Path, mode: Mode) -> None:
+    """Stop, in one line, when a given synthetic dataset was rendered at another size than the mode's."""
+    stamp = data / "synthetic.json"
+    if not stamp.is_file():
+        return  # real data: its size is what it is
+    described = json.loads(stamp.read_text())
+    if (described.get("height"), described.get("width")) != (mode.height, mode.width):
+        raise SystemExit(f"error: {data} holds {described.get('height')}x{described.get('width')} images, this mode uses "
+                         f"{mode.height}x{mode.width}; regenerate it or omit --data")
 
 
 def platform_line() -> str:
@@ -389,7 +407,8 @@ def main() -> None:
     if not args.data and not (data / "synthetic.json").is_file():
         from topics.data.synthetic import SyntheticConfig, generate_synthetic
 
-        generate_synthetic(data, SyntheticConfig(train=mode.train, val=mode.val, seed=0), overwrite=True)
+        generate_synthetic(data, SyntheticConfig(train=mode.train, val=mode.val, height=mode.height, width=mode.width, seed=0), overwrite=True)
+    check_image_size(data, mode)
     experiments = main_experiments(mode)
     if mode.ablations:
         experiments += [e for rows in ablations(mode).values() for _, e in rows]
