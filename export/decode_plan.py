@@ -11,7 +11,8 @@ For logits z (C channels) at the output stride:
   nodes on its path; path probabilities never grow with depth, so those are the first K_c ones.
 
 Then S is upsampled bilinearly and K by nearest neighbour to the input size; per pixel the label is
-c* = argmax S, the confidence exp(max S) (σ(max S) under path-sum), and the hierarchy node anc_{K_c*}(c*) (−1 when even the
+c* = argmax S over the pixel's quad slots (``topics.trainer.decision.quad_restricted_max``), the
+confidence exp(S_c*) (σ(max S) under path-sum), and the hierarchy node anc_{K_c*}(c*) (−1 when even the
 top-level node of the path is below τ): an uncertain leaf falls back to its deepest sure ancestor.
 The hierarchy always uses the path products, the probabilities that decrease along a path.
 """

@@ -13,8 +13,9 @@ live in constants (R/e, √c·e, e·W, 2L‖a‖/√c), so they add no op. The E
 The decision (``decode_plan``) adds log σ(z) = Min(z, 0) − Softplus(−|z|) (onnxruntime's Sigmoid
 underflows to 0, so Log(Sigmoid) would give −inf), two 1×1 convolutions with fixed 0/1 weights
 (candidates — on the log-sigmoids, or on the raw logits for the path-sum rule — and node paths),
-the hierarchy count, a Resize to the input size and ArgMax. Only
-standard-domain ops are used: no Einsum, no loops over classes.
+the hierarchy count, and the quad-restricted argmax at the input size (``restricted_argmax``,
+the graph form of ``topics.trainer.decision.quad_restricted_max``). Only standard-domain ops are
+used: no Einsum, no loops over classes.
 """
 
 from __future__ import annotations
@@ -26,13 +27,16 @@ import onnx
 from onnx import TensorProto, helper, numpy_helper
 
 from topics.export.decode_plan import DecodePlan
-from topics.trainer.decision import DecisionRule
+from topics.trainer.decision import QUAD_SLOTS_BY_MEAN, DecisionRule
 
 EPS = 1e-12
 """Norm floor of the folded head (matches poincare.NORM_FLOOR's role in float32)."""
 
-SCORES = "output/scores"
-"""Internal tensor (B, N, H, W): candidate scores at input size (parity checks read it)."""
+SCORES = "hierarchy/scores"
+"""Internal tensor (B, N, h, w): candidate scores at the output stride (parity checks read it)."""
+
+END = np.iinfo(np.int64).max
+"""Slice end meaning "to the end of the axis"."""
 
 
 class GraphBuilder:
@@ -125,24 +129,23 @@ def log_sigmoids(g: GraphBuilder, z: str, *, with_negative: bool = True) -> tupl
 def decision(hier: GraphBuilder, g: GraphBuilder, logits: str, image: str, plan: DecodePlan,
              static_size: tuple[int, int] | None) -> dict[str, str]:
     """Append the decision: the log-space hierarchy at the output stride (nodes of ``hier``), then
-    upsampling and the per-pixel outputs (nodes of ``g``); returns the output names.
+    the restricted upsampling + argmax and the per-pixel outputs (nodes of ``g``); returns the
+    output names.
 
-    Only the scores are upsampled over all candidates; the hierarchy count of the chosen candidate
-    is read from the low-resolution counts at the pixel's nearest cell, one gather per pixel.
+    Only each quad's 7 slots are upsampled; the hierarchy count of the chosen candidate is read
+    from the low-resolution counts at the pixel's nearest cell, one gather per pixel.
     """
     path_sum = plan.rule is DecisionRule.PATH_SUM
     positive, negative = log_sigmoids(hier, logits, with_negative=not path_sum)  # log σ(−z) only feeds path-product
     if path_sum:
-        scores = hier.op("Conv", [logits, hier.const("decode", plan.path_sum_decode[:, :, None, None])])
+        scores = hier.op("Conv", [logits, hier.const("decode", plan.path_sum_decode[:, :, None, None])], output=SCORES)
     else:
         both = hier.op("Concat", [positive, negative], axis=1)
-        scores = hier.op("Conv", [both, hier.const("decode", plan.decode[:, :, None, None])])
+        scores = hier.op("Conv", [both, hier.const("decode", plan.decode[:, :, None, None])], output=SCORES)
     path = hier.op("Conv", [positive, hier.const("path", plan.path[:, :, None, None])])
     counts = _qualifying_counts(hier, path, plan)
-    size = _output_size(g, scores, image, static_size)
-    full = g.op("Resize", [scores, "", "", size], output=SCORES, mode="linear", coordinate_transformation_mode="half_pixel")
-    labels = g.op("ArgMax", [full], axis=1, keepdims=1)  # (B, 1, H, W)
-    best = g.op("GatherElements", [full, labels], axis=1)
+    size = _output_size(g, image, static_size)
+    labels, best = restricted_argmax(g, scores, size, plan.num_candidates)  # (B, 1, H, W) each
     depth = _count_at_pixels(g, counts, labels, size, plan)
     flat = g.op("Add", [g.op("Mul", [labels, g.const("stride", np.array(plan.max_depth + 1, np.int64))]), depth])
     hierarchy = g.op("Gather", [g.const("node_of", plan.node_of.reshape(-1)), flat], axis=0)
@@ -152,8 +155,71 @@ def decision(hier: GraphBuilder, g: GraphBuilder, logits: str, image: str, plan:
         "confidence": g.op("Squeeze", [g.op("Sigmoid" if plan.rule is DecisionRule.PATH_SUM else "Exp", [best]), squeeze],
                            output="confidence"),
         "hierarchy": g.op("Squeeze", [hierarchy, squeeze], output="hierarchy"),
-        "scores": full,
+        "scores": scores,
     }
+
+
+def restricted_argmax(g: GraphBuilder, scores: str, size: str, candidates: int) -> tuple[str, str]:
+    """(B, N, h, w) scores, ``size`` = (H, W) int64 -> (label (B, 1, H, W) int64, its bilinear score
+    (B, 1, H, W)): ``quad_restricted_max`` in standard ops.
+
+    Edge Pad, the 4 corner Slices of every quad, ArgMax of each and TopK(3) of their sum give the
+    quad's 7 slots and, by GatherElements, the slots' 4 corner scores; then a column Gather and the
+    horizontal blend at (h + 1, W), a row Gather and the vertical blend at (H, W), ArgMax over the 7
+    slots, and one GatherElements of the slot's candidate. Only the 7 slots reach full resolution."""
+    padded = g.op("Pad", [scores, g.const("pads", np.array([0, 0, 1, 1, 0, 0, 1, 1], np.int64))], mode="edge")
+    axes = g.const("axes", np.array([2, 3], np.int64))
+    corners = [g.op("Slice", [padded, g.const(f"start{a}{b}", np.array([a, b], np.int64)),
+                              g.const(f"end{a}{b}", np.array([END if a else -1, END if b else -1], np.int64)), axes])
+               for a in (0, 1) for b in (0, 1)]  # tl, tr, bl, br: (B, N, h + 1, w + 1)
+    total = g.op("Add", [g.op("Add", [corners[0], corners[1]]), g.op("Add", [corners[2], corners[3]])])
+    by_mean = f"{g.prefix}/top_by_mean"  # TopK's second output; GraphBuilder.op makes one output
+    g.nodes.append(helper.make_node("TopK", [total, g.const("k", np.array([min(QUAD_SLOTS_BY_MEAN, candidates)], np.int64))],
+                                    [f"{g.prefix}/top_by_mean_values", by_mean], name=f"{g.prefix}/TopK", axis=1))
+    slots = g.op("Concat", [*(g.op("ArgMax", [c], axis=1, keepdims=1) for c in corners), by_mean], axis=1)  # (B, K, h + 1, w + 1)
+    values = [g.op("GatherElements", [c, slots], axis=1) for c in corners]
+    quads = g.op("Shape", [slots])
+    (rows, row_weight), (cols, col_weight) = (_source_quads(g, _dim(g, quads, axis), _dim(g, size, axis - 2)) for axis in (2, 3))
+    row_weight = g.op("Unsqueeze", [row_weight, g.const("last", np.array([1], np.int64))])  # (H, 1)
+
+    def blend(a: str, b: str, weight: str) -> str:
+        return g.op("Add", [a, g.op("Mul", [g.op("Sub", [b, a]), weight])])
+
+    top = blend(g.op("Gather", [values[0], cols], axis=3), g.op("Gather", [values[1], cols], axis=3), col_weight)  # (B, K, h + 1, W)
+    bottom = blend(g.op("Gather", [values[2], cols], axis=3), g.op("Gather", [values[3], cols], axis=3), col_weight)
+    blended = blend(g.op("Gather", [top, rows], axis=2), g.op("Gather", [bottom, rows], axis=2), row_weight)  # (B, K, H, W)
+    slot = g.op("ArgMax", [blended], axis=1, keepdims=1)  # (B, 1, H, W)
+    best = g.op("GatherElements", [blended, slot], axis=1)
+    return _slot_candidates(g, slots, slot, rows, cols), best
+
+
+def _slot_candidates(g: GraphBuilder, slots: str, slot: str, rows: str, cols: str) -> str:
+    """(B, 1, H, W) int64: slots[b, slot, rows[y], cols[x]], one GatherElements on the flattened
+    slots (cheaper than gathering all 7 slot maps to full resolution first)."""
+    shape = g.op("Shape", [slots])  # (B, K, h + 1, w + 1)
+    quads_w = _dim(g, shape, 3)
+    cell_of_pixel = g.op("Add", [g.op("Mul", [g.op("Unsqueeze", [rows, g.const("ax1", np.array([1], np.int64))]), quads_w]), cols])  # (H, W)
+    index = g.op("Add", [g.op("Mul", [slot, g.op("Mul", [_dim(g, shape, 2), quads_w])]), cell_of_pixel])  # (B, 1, H, W)
+    flat = g.op("Concat", [_dim(g, shape, 0), g.const("minus1", np.array([-1], np.int64))], axis=0)
+    picked = g.op("GatherElements", [g.op("Reshape", [slots, flat]), g.op("Reshape", [index, flat])], axis=1)
+    return g.op("Reshape", [picked, g.op("Shape", [slot])])
+
+
+def _dim(g: GraphBuilder, shape: str, axis: int) -> str:
+    """(1,) int64: entry ``axis`` of the 1-D ``shape``."""
+    return g.op("Slice", [shape, g.const(f"d{axis}", np.array([axis], np.int64)), g.const(f"d{axis + 1}", np.array([axis + 1], np.int64))])
+
+
+def _source_quads(g: GraphBuilder, quads: str, big: str) -> tuple[str, str]:
+    """(big,) int64 quad indices and (big,) float weights of ``source_quads`` (``quads`` = low + 1)."""
+    low = g.op("Cast", [g.op("Sub", [quads, g.const("one_i", np.array([1], np.int64))])], to=TensorProto.FLOAT)
+    ratio = g.op("Div", [low, g.op("Cast", [big], to=TensorProto.FLOAT)])
+    steps = g.op("Range", [g.const("zero_f", np.array(0.0, np.float32)), g.op("Cast", [g.op("Squeeze", [big])], to=TensorProto.FLOAT),
+                           g.const("one_f", np.array(1.0, np.float32))])
+    half = g.const("half", np.array(0.5, np.float32))
+    position = g.op("Add", [g.op("Mul", [g.op("Add", [steps, half]), ratio]), half])
+    quad = g.op("Floor", [position])
+    return g.op("Cast", [quad], to=TensorProto.INT64), g.op("Sub", [position, quad])
 
 
 def _count_at_pixels(g: GraphBuilder, counts: str, labels: str, size: str, plan: DecodePlan) -> str:
@@ -161,7 +227,7 @@ def _count_at_pixels(g: GraphBuilder, counts: str, labels: str, size: str, plan:
     nearest low-resolution cell (onnx Resize 'asymmetric' + 'floor', torch 'nearest')."""
     low = g.op("Shape", [counts])  # (B, N, h, w)
     h, w = (g.op("Slice", [low, g.const(f"l{i}", np.array([i], np.int64)), g.const(f"l{i + 1}", np.array([i + 1], np.int64))]) for i in (2, 3))
-    big_h, big_w = (g.op("Slice", [size, g.const(f"o{i}", np.array([i], np.int64)), g.const(f"o{i + 1}", np.array([i + 1], np.int64))]) for i in (2, 3))
+    big_h, big_w = _dim(g, size, 0), _dim(g, size, 1)
 
     def cells(small: str, big: str) -> str:
         ratio = g.op("Div", [g.op("Cast", [small], to=TensorProto.FLOAT), g.op("Cast", [big], to=TensorProto.FLOAT)])
@@ -188,11 +254,8 @@ def _qualifying_counts(g: GraphBuilder, path: str, plan: DecodePlan) -> str:
     return g.op("Conv", [passed, g.const("count", plan.on_path[:, :, None, None])])
 
 
-def _output_size(g: GraphBuilder, scores: str, image: str, static_size: tuple[int, int] | None) -> str:
-    """Resize target (B, N, H, W): the image's height and width (constants for a static export)."""
-    batch_channels = g.op("Slice", [g.op("Shape", [scores]), g.const("b0", np.array([0], np.int64)), g.const("b2", np.array([2], np.int64))])
+def _output_size(g: GraphBuilder, image: str, static_size: tuple[int, int] | None) -> str:
+    """(2,) int64 (H, W): the image's height and width (constants for a static export)."""
     if static_size is not None:
-        height_width = g.const("hw", np.array(static_size, np.int64))
-    else:
-        height_width = g.op("Slice", [g.op("Shape", [image]), g.const("h1", np.array([1], np.int64)), g.const("h3", np.array([3], np.int64))])
-    return g.op("Concat", [batch_channels, height_width], axis=0)
+        return g.const("hw", np.array(static_size, np.int64))
+    return g.op("Slice", [g.op("Shape", [image]), g.const("h1", np.array([1], np.int64)), g.const("h3", np.array([3], np.int64))])

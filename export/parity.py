@@ -1,8 +1,9 @@
 """The parity gate: onnxruntime on the exported graph against the PyTorch reference pipeline.
 
 Both run on the same uint8 images (validation images when a dataset is given, else synthetic
-scenes). The gate requires label (argmax) agreement on at least ``min_agreement`` of the pixels and
-a maximum absolute difference of the candidates' log-probabilities of at most ``max_logprob_diff``.
+scenes). The gate requires label agreement on at least ``min_agreement`` of the pixels and a maximum
+absolute difference of the candidates' log-probabilities at the output stride (the folded head and
+decode against the unfolded head) of at most ``max_logprob_diff``.
 """
 
 from __future__ import annotations

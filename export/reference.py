@@ -2,8 +2,10 @@
 of the ONNX export and the "PyTorch eager" contender of the runtime benchmarks.
 
 Input: (B, H, W, 3) uint8 RGB. Output: ``labels`` (B, H, W) int64 candidate index, ``confidence``
-(B, H, W) float32, ``hierarchy`` (B, H, W) int64 node index or −1, and ``scores`` (B, N, H, W),
-the candidates' scores at input size (log-probabilities, or path sums under path-sum). See ``decode_plan`` for the semantics.
+(B, H, W) float32, ``hierarchy`` (B, H, W) int64 node index or −1, and ``scores`` (B, N, h, w),
+the candidates' scores at the output stride (log-probabilities, or path sums under path-sum). See
+``decode_plan`` for the semantics; labels and confidence come from the trainer's own decision
+(``quad_restricted_max``).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from torch import Tensor, nn
 
 from topics.data.augment import IMAGENET_MEAN, IMAGENET_STD
 from topics.export.decode_plan import DecodePlan
-from topics.trainer.decision import DecisionRule, stable_logsigmoid, upsampled_scores
+from topics.trainer.decision import DecisionRule, candidate_scores, quad_restricted_max, stable_logsigmoid
 from topics.trainer.model import SegmentationNet
 
 
@@ -51,11 +53,11 @@ class ReferencePipeline(nn.Module):
     def forward(self, image: Tensor) -> dict[str, Tensor]:
         z = self.model(preprocess(image)).logits
         size = image.shape[1:3]
-        scores = upsampled_scores(z, self.decode, size, self.rule)  # the trainer's own decision
+        scores = candidate_scores(z, self.decode, self.rule)
+        best, labels = quad_restricted_max(scores, size)  # the trainer's own decision
         path = torch.einsum("vc,bchw->bvhw", self.path, stable_logsigmoid(z))
         qualifying = torch.einsum("nv,bvhw->bnhw", self.on_path, (path >= self.log_threshold).float())
-        best, labels = scores.max(dim=1, keepdim=True)
-        depth = nearest_cells(qualifying, size).gather(1, labels).long()
+        depth = nearest_cells(qualifying, size).gather(1, labels[:, None]).long()[:, 0]
         hierarchy = self.node_of[labels * (self.max_depth + 1) + depth]
-        confidence = torch.sigmoid(best[:, 0]) if self.rule is DecisionRule.PATH_SUM else best[:, 0].exp()
-        return {"labels": labels[:, 0], "confidence": confidence, "hierarchy": hierarchy[:, 0], "scores": scores}
+        confidence = torch.sigmoid(best) if self.rule is DecisionRule.PATH_SUM else best.exp()
+        return {"labels": labels, "confidence": confidence, "hierarchy": hierarchy, "scores": scores}

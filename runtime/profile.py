@@ -1,8 +1,8 @@
 """Reading onnxruntime's profile (Chrome trace JSON): kernel time per op type and per stage.
 
 Stages come from the exported node names: ``preprocess/``, ``backbone/``, ``decoder/``,
-``head/`` (hyperbolic head), ``hierarchy/`` (log-space decision) and ``output/`` (upsampling,
-argmax and the per-pixel maps). Nodes onnxruntime creates by fusing keep one original name;
+``head/`` (hyperbolic head), ``hierarchy/`` (log-space decision) and ``output/`` (the restricted
+upsampling + argmax and the per-pixel maps). Nodes onnxruntime creates by fusing keep one original name;
 anything unnamed counts as ``other``.
 """
 

@@ -14,7 +14,9 @@ that own dataset ids.
 
 Evaluation decides as the exported model does (``decide_at``): candidate scores at the output
 stride, upsampled bilinearly to the image, then the best candidate, so that the mIoU a run
-reports is the mIoU of the model it ships.
+reports is the mIoU of the model it ships. The best candidate is searched among a few per quad of
+cells (``quad_restricted_max``), which keeps the cost of the decision nearly independent of the
+number of classes; it agrees with the argmax over all candidates on ≥ 99.9 % of pixels.
 """
 
 from __future__ import annotations
@@ -62,16 +64,65 @@ def decide(logits: Tensor, decode: Tensor, candidates: Tensor,
 
 def upsampled_scores(logits: Tensor, decode: Tensor, size: tuple[int, int], rule: DecisionRule = DecisionRule.PATH_PRODUCT) -> Tensor:
     """(B, C, h, w) logits at the output stride -> (B, N, H, W) candidate scores at ``size``:
-    scored at the output stride, then upsampled bilinearly (half-pixel centres, as ONNX Resize)."""
+    scored at the output stride, then upsampled bilinearly (half-pixel centres, as ONNX Resize).
+    Its argmax is the exact decision that ``quad_restricted_max`` approximates."""
     scores = candidate_scores(logits, decode, rule)
     return torch.nn.functional.interpolate(scores, size=size, mode="bilinear", align_corners=False)
+
+
+QUAD_SLOTS_BY_MEAN = 3
+"""Candidates per quad chosen by the mean of its 4 cells' scores, beside each cell's best: the
+smallest rule that kept every image ≥ 99.9 % in agreement (benchmarks/decision_candidates.py)."""
+
+
+def source_quads(low: int, high: int) -> tuple[Tensor, Tensor]:
+    """Per output index i < ``high``, the quad q (a row or column of the edge-padded grid) and the
+    blend weight f of the half-pixel source coordinate s = (i + 0.5)·(low/high) + 0.5 (the one-cell
+    pad shifts it by 1), q = ⌊s⌋, f = s − q: (high,) int64 and (high,) float32, computed in float32
+    in the order the ONNX graph computes them."""
+    ratio = torch.tensor(float(low), dtype=torch.float32) / torch.tensor(float(high), dtype=torch.float32)
+    position = (torch.arange(high, dtype=torch.float32) + 0.5) * ratio + 0.5
+    quad = position.floor()
+    return quad.long(), position - quad
+
+
+def blend(a: Tensor, b: Tensor, weight: Tensor) -> Tensor:
+    """a + (b − a)·weight: the linear blend in the ONNX graph's operation order."""
+    return a + (b - a) * weight
+
+
+def quad_restricted_max(scores: Tensor, size: tuple[int, int]) -> tuple[Tensor, Tensor]:
+    """(B, N, h, w) candidate scores at the output stride -> (best (B, H, W) float, index (B, H, W)
+    long into the N candidates) at ``size``: the bilinear (half-pixel) upsampling followed by argmax,
+    restricted per quad.
+
+    A pixel's bilinear score mixes the 4 cells of one quad of the edge-padded (h + 2, w + 2) grid.
+    Per quad the slots are K = (argmax of each of the 4 cells) ∪ (top-3 by the cells' sum), 7
+    candidates; the pixel's label is argmax_{k ∈ K} of their blended scores
+    s_k = blend(blend(tl_k, tr_k, f_x), blend(bl_k, br_k, f_x), f_y), and ``best`` is that score,
+    the exact bilinear score of the chosen candidate. Ties go to the first slot."""
+    (h, w), (height, width) = scores.shape[-2:], size
+    padded = torch.nn.functional.pad(scores, (1, 1, 1, 1), mode="replicate")
+    corners = [padded[:, :, a:a + h + 1, b:b + w + 1] for a in (0, 1) for b in (0, 1)]  # tl, tr, bl, br
+    total = (corners[0] + corners[1]) + (corners[2] + corners[3])
+    by_mean = total.topk(min(QUAD_SLOTS_BY_MEAN, scores.shape[1]), dim=1).indices
+    slots = torch.cat([*(c.argmax(dim=1, keepdim=True) for c in corners), by_mean], dim=1)  # (B, K, h + 1, w + 1)
+    values = [c.gather(1, slots) for c in corners]
+    qy, fy = source_quads(h, height)
+    qx, fx = source_quads(w, width)
+    top = blend(values[0][..., qx], values[1][..., qx], fx)  # (B, K, h + 1, W)
+    bottom = blend(values[2][..., qx], values[3][..., qx], fx)
+    blended = blend(top[:, :, qy], bottom[:, :, qy], fy[:, None])  # (B, K, H, W)
+    best, slot = blended.max(dim=1, keepdim=True)
+    index = slots[:, :, qy][:, :, :, qx].gather(1, slot)
+    return best[:, 0], index[:, 0]
 
 
 def decide_at(logits: Tensor, size: tuple[int, int], decode: Tensor, candidates: Tensor,
               rule: DecisionRule = DecisionRule.PATH_PRODUCT) -> tuple[Tensor, Tensor]:
     """The shipped decision: (predicted channel (B, H, W) long, its log-probability (B, H, W)) at
-    ``size`` from logits at the output stride (``upsampled_scores``)."""
-    best, arg = upsampled_scores(logits, decode, size, rule).max(dim=1)
+    ``size`` from logits at the output stride (``quad_restricted_max`` of the candidate scores)."""
+    best, arg = quad_restricted_max(candidate_scores(logits, decode, rule), size)
     return candidates[arg], score_log_probability(best, rule)
 
 

@@ -16,7 +16,7 @@ from topics.onnx_metadata import ModelMetadata
 ALLOWED_OPS = {
     "Abs", "Add", "ArgMax", "Asinh", "Cast", "Concat", "Conv", "Div", "Exp", "Expand", "Floor", "Gather", "GatherElements",
     "GreaterOrEqual", "Max", "Min", "Mul", "Neg", "Range", "ReduceL2", "ReduceMax", "ReduceMean", "ReduceSum", "Relu",
-    "Reshape", "Resize", "Shape", "Sigmoid", "Slice", "Softplus", "Sqrt", "Squeeze", "Sub", "Tanh", "Transpose", "Unsqueeze",
+    "Pad", "Reshape", "Resize", "Shape", "Sigmoid", "Slice", "Softplus", "Sqrt", "Squeeze", "Sub", "Tanh", "TopK", "Transpose", "Unsqueeze",
 }
 
 

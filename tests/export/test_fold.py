@@ -9,7 +9,8 @@ import pytest
 import torch
 from onnx import TensorProto, helper
 
-from topics.export.fold import GraphBuilder, euclidean_head, hyperbolic_head
+from topics.export.fold import GraphBuilder, euclidean_head, hyperbolic_head, restricted_argmax
+from topics.trainer.decision import quad_restricted_max
 from topics.trainer.heads import HyperbolicHead
 
 
@@ -63,3 +64,28 @@ def test_euclidean_head_is_a_biased_1x1_convolution():
     f = np.random.default_rng(1).normal(size=(1, 4, 2, 3)).astype(np.float32)
     out = run_head(lambda g, x: euclidean_head(g, x, w, b), f)
     np.testing.assert_allclose(out, np.einsum("kd,bdhw->bkhw", w, f) + b[None, :, None, None], rtol=1e-5, atol=1e-5)
+
+
+def restricted_session(candidates: int) -> ort.InferenceSession:
+    g = GraphBuilder("output")
+    labels, best = restricted_argmax(g, "scores", "size", candidates)
+    inputs = [helper.make_tensor_value_info("scores", TensorProto.FLOAT, ["b", candidates, "h", "w"]),
+              helper.make_tensor_value_info("size", TensorProto.INT64, [2])]
+    outputs = [helper.make_tensor_value_info(labels, TensorProto.INT64, ["b", 1, "H", "W"]),
+               helper.make_tensor_value_info(best, TensorProto.FLOAT, ["b", 1, "H", "W"])]
+    model = helper.make_model(helper.make_graph(g.nodes, "decision", inputs, outputs, g.initializers),
+                              opset_imports=[helper.make_opsetid("", 18)])
+    model.ir_version = 10
+    onnx.checker.check_model(model, full_check=True)
+    return ort.InferenceSession(model.SerializeToString(), providers=["CPUExecutionProvider"])
+
+
+@pytest.mark.parametrize(("candidates", "low", "size"), [(3, (7, 9), (56, 72)), (20, (8, 16), (61, 97)), (112, (5, 6), (37, 41)),
+                                                          (20, (32, 64), (256, 512))])
+def test_restricted_argmax_graph_decides_as_the_trainer(candidates, low, size):
+    # i.i.d. noise, batch 2, sizes the quads do not tile: the graph must match its torch twin anyway
+    scores = np.random.default_rng(candidates).normal(0, 3, (2, candidates, *low)).astype(np.float32)
+    labels, best = restricted_session(candidates).run(None, {"scores": scores, "size": np.array(size, np.int64)})
+    want_best, want_labels = quad_restricted_max(torch.from_numpy(scores), size)
+    np.testing.assert_array_equal(labels[:, 0], want_labels.numpy())
+    np.testing.assert_allclose(best[:, 0], want_best.numpy(), atol=1e-5, rtol=1e-6)

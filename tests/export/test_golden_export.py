@@ -4,7 +4,9 @@ The checkpoints under ``tests/fixtures/golden`` were trained by commit df4cd8d
 (``tests/fixtures/golden/make_checkpoints.py`` recreates them). A refactoring must leave the
 hashes unchanged; a deliberate change of the exported graph or metadata updates them in the same
 commit, saying why. History: df4cd8d's exports, then the metadata's ``config.model`` gained
-``size`` (``--model-size``; "base" for checkpoints from before), the graph unchanged.
+``size`` (``--model-size``; "base" for checkpoints from before), the graph unchanged; then the
+decision became the quad-restricted argmax (Resize + ArgMax over every candidate replaced by 7
+candidates per quad, issue 12), the body and head unchanged.
 """
 
 import hashlib
@@ -16,10 +18,10 @@ from topics.export.exporter import ExportConfig, export_checkpoint
 
 GOLDEN = Path(__file__).parents[1] / "fixtures" / "golden"
 EXPECTED = {
-    ("topics-14-1-step1.pt", None): "3f1a9c43b70c472e187a901ddf2c1687288c5b9838b55a9191e859ac8cdcfc4c",
-    ("topics-14-1-step1.pt", (48, 80)): "1349d8b98c5dec53830b974e0f01b569b2bcfae8d5f84e74913247d91bfff378",
-    ("finetune-14-1-step1.pt", None): "f494d7e3028d94b648f804737dac5d8c17ab68ea0d52d691ffad2ddc07777ef4",
-    ("finetune-14-1-step1.pt", (48, 80)): "d5dc400986f08780fbda9bd4e50ceda67541ec461da36e0c1c0f37f1c89ca6dd",
+    ("topics-14-1-step1.pt", None): "780951f18afc1748bc0035198aba6ab2887c8f5704e3332a52bbcf057f44e1b2",
+    ("topics-14-1-step1.pt", (48, 80)): "3529714320d9895cc6dde7328fd4b1360b9c6b72628cf23ff116d4823fe6fdf6",
+    ("finetune-14-1-step1.pt", None): "7feafcf47bd7bb53182b6229682b6bef00d467f60d7eaffda20649ab171627e0",
+    ("finetune-14-1-step1.pt", (48, 80)): "16abb5e9aa4abfe6876385f5c4b03bdb1b7842a7931f5c7b2f6868ed46d3c56d",
 }
 
 
