@@ -2,7 +2,8 @@
 
 Each split is rendered scene by scene (``topics.data.scene``) with a seed of its own,
 ``numpy.random.default_rng((seed, split, index))``, so a dataset is reproducible image by image
-and independent of the number of worker processes. The dataset is staged in a hidden sibling folder
+and independent of the number of worker processes. The Mapillary format renders the same scenes
+with the Mapillary-only classes added (``mapillary_detail``); the Cityscapes format never draws them. The dataset is staged in a hidden sibling folder
 and renamed into place when complete: an interrupted run never leaves a half-written dataset.
 """
 
@@ -124,7 +125,7 @@ def _publish(staging: Path, out: Path) -> None:
 def _render_and_write(job: _Job) -> None:
     cfg = job.config
     rng = np.random.default_rng((cfg.seed, _SPLIT_ID[job.split], job.index))
-    frame = scene.render_scene(rng, cfg.height, cfg.width)
+    frame = scene.render_scene(rng, cfg.height, cfg.width, mapillary_detail=cfg.format is DataFormat.MAPILLARY)
     root = Path(job.staging)
     if cfg.format is DataFormat.CITYSCAPES:
         city, seq = city_of(job.split, job.index, job.count)

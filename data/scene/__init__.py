@@ -3,7 +3,9 @@
 ``render_scene`` draws one synthetic driving scene in memory: an RGB image, a
 Cityscapes labelId map, a Mapillary Vistas v2.0 label-index map for the same
 pixels, a Cityscapes-style instance map and the Cityscapes polygons in drawing
-order. Only numpy, OpenCV and the standard library are used.
+order. With ``mapillary_detail=True`` it also draws every class only the
+Mapillary tree has, from a random stream of its own, over the same scene. Only
+numpy, OpenCV and the standard library are used.
 
 How it works:
 
@@ -28,12 +30,17 @@ One module per concept; a module imports only the ones listed before it:
 * ``labels``, ``palette``, ``presence``: the label constants, the colour and
   texture families, how often each part appears;
 * ``camera``, ``geometry``, ``canvas``, ``street``, ``look``: projection, shape
-  helpers, the region-code canvas, the street layout, the per-image look;
-* ``background`` (sky, ground, street surface), ``roadside`` (facades, walls,
-  fences, guard rails), ``furniture`` (trees, poles, signs, traffic lights,
-  bins), ``people``, ``two_wheelers``, ``vehicles``, ``overlays`` (ego vehicle,
-  rectification border): what is drawn, each label next to its siblings (a
-  Mapillary-only class goes where its Cityscapes parent is drawn);
+  helpers, the region-code canvas, the street layout (and its Mapillary-only
+  additions), the per-image look;
+* ``nature`` (mountains, water, sand, snow), ``surfaces`` (the Mapillary-only
+  flat surfaces), ``markings`` (the Mapillary-only markings), ``background``
+  (sky, ground, street surface), ``signage`` (shop signs, adverts, boards),
+  ``roadside`` (facades, walls, fences, guard rails, barriers, bridges,
+  tunnels), ``furniture`` (trees, poles, signs, traffic lights, bins),
+  ``street_objects`` (benches, hydrants, cones, manholes, ...), ``people``,
+  ``animals``, ``two_wheelers``, ``vehicles``, ``overlays`` (ego vehicle, car
+  mount, rectification border): what is drawn, each label next to its siblings
+  (a Mapillary-only class goes where its Cityscapes parent is drawn);
 * ``composition`` (the image from the region codes) and ``render``
   (``render_scene``, which puts it all together).
 """

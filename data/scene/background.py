@@ -1,5 +1,6 @@
 """Background: sky, ground, distant skyline and the street surface (road, parking strips, tram track,
-lane markings, crosswalk, curbs, sidewalks, verges), drawn below every standing object."""
+lane markings, crosswalk, curbs, sidewalks, verges), drawn below every standing object; for Mapillary
+also the mountains, the nature ground, the extra flat surfaces and the extra markings."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ from topics.data.scene.camera import _Camera
 from topics.data.scene.canvas import _Canvas
 from topics.data.scene.geometry import _front_quads, _frontal, _ground_quad, _ground_quads_x, _side_quads, _visible
 from topics.data.scene.labels import (
+    BAY_LINE,
     BUILDING,
     CROSSWALK,
     CURB,
@@ -22,8 +24,11 @@ from topics.data.scene.labels import (
     TERRAIN,
     UNLABELED,
     VEGETATION,
+    SceneLabel,
 )
 from topics.data.scene.look import _Look
+from topics.data.scene.markings import _draw_mapillary_markings
+from topics.data.scene.nature import _draw_mountains, _draw_nature_ground
 from topics.data.scene.palette import (
     CONSTRUCTION_COLOURS,
     METAL_COLOURS,
@@ -42,7 +47,8 @@ from topics.data.scene.palette import (
     _scaled,
 )
 from topics.data.scene.presence import PRESENCE
-from topics.data.scene.street import SIDES, _Street
+from topics.data.scene.street import SIDES, _Street, _StreetDetail
+from topics.data.scene.surfaces import _draw_surfaces
 
 SKY_BANDS = 32  # the sky gradient is drawn as this many horizontal bands
 
@@ -82,8 +88,9 @@ def _draw_distant_band(canvas: _Canvas, cam: _Camera, street: _Street, rng: np.r
                     record=True)
 
 
-def _draw_road(canvas: _Canvas, cam: _Camera, street: _Street, look: _Look, rng: np.random.Generator) -> None:
-    """Road surface, parking strips and the tram track."""
+def _draw_road(canvas: _Canvas, cam: _Camera, street: _Street, look: _Look, rng: np.random.Generator,
+               bay_lines: SceneLabel = PARKING) -> None:
+    """Road surface, parking strips (their bay lines labelled ``bay_lines``) and the tram track."""
     zn, zf = street.z_near, street.z_far
     road = _ground_quad(cam, -street.road[0], street.road[1], zn, zf)
     canvas.fill([road], ROAD, look.road, TEX_ASPHALT, record=True)
@@ -93,7 +100,7 @@ def _draw_road(canvas: _Canvas, cam: _Camera, street: _Street, look: _Look, rng:
             canvas.fill([strip], PARKING, _jitter(rng, look.road, 4.0), TEX_ASPHALT, record=True)
             zs = np.arange(street.z_bottom, 60.0, 5.5)
             lines = _ground_quads_x(cam, sign * street.road[side], sign * street.curb[side], zs, zs + 0.15)
-            canvas.fill(_visible(lines), PARKING, look.paint, TEX_PAINT)
+            canvas.fill(_visible(lines), bay_lines, look.paint, TEX_PAINT)
     if street.rail_x is not None:
         x = street.rail_x
         band = _ground_quad(cam, x - 1.3, x + 1.3, zn, zf)
@@ -160,11 +167,22 @@ def _draw_sky(canvas: _Canvas, cam: _Camera, look: _Look) -> None:
         canvas.fill([quad], SKY, colour, TEX_SKY)
 
 
-def _draw_background(canvas: _Canvas, cam: _Camera, street: _Street, look: _Look, rng: np.random.Generator) -> None:
-    """Sky, ground, distant band and the street surface (below every standing object)."""
+def _draw_background(canvas: _Canvas, cam: _Camera, street: _Street, look: _Look, rng: np.random.Generator,
+                     detail: _StreetDetail | None = None) -> None:
+    """Sky, ground, distant band and the street surface (below every standing object).
+
+    With ``detail`` (Mapillary) the mountains go behind the distant band, the parking strips' bay
+    lines are a marking, and the nature ground, extra surfaces and extra markings go on top.
+    """
     _draw_sky(canvas, cam, look)
     _draw_ground(canvas, cam, street, rng)
+    if detail is not None:
+        _draw_mountains(canvas, cam, street, look, detail)
     _draw_distant_band(canvas, cam, street, rng)
-    _draw_road(canvas, cam, street, look, rng)
+    _draw_road(canvas, cam, street, look, rng, PARKING if detail is None else BAY_LINE)
     _draw_markings(canvas, cam, street, look, rng)
     _draw_sidewalks(canvas, cam, street, look, rng)
+    if detail is not None:
+        _draw_nature_ground(canvas, cam, street, look, detail)
+        _draw_surfaces(canvas, cam, street, look, detail)
+        _draw_mapillary_markings(canvas, cam, street, look, detail)

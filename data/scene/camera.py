@@ -38,6 +38,11 @@ class _Camera:
         """Depth of the ground point seen at ``row`` (ignoring roll)."""
         return self.focal * self.cam_height / max(row - self.horizon, 1e-3)
 
+    def depth_in_view(self, x: float) -> float:
+        """Smallest depth at which the lateral offset ``x`` falls inside the image (ignoring roll)."""
+        room = self.centre_x if x < 0 else self.width - self.centre_x
+        return abs(x) * self.focal / max(room, 1.0)
+
     def metres_per_pixel(self, z: float) -> float:
         """Size in metres of one pixel at depth ``z``."""
         return z / self.focal

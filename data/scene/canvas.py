@@ -10,7 +10,7 @@ import numpy as np
 
 from topics.data.scene.camera import _Camera
 from topics.data.scene.geometry import Polygon, _to_int
-from topics.data.scene.labels import SceneLabel
+from topics.data.scene.labels import INSTANCE_CLASS_IDS, SceneLabel
 from topics.data.scene.palette import Colour
 
 
@@ -34,8 +34,11 @@ class _Canvas:
         frame = np.array([[0, 0], [width - 1, 0], [width - 1, height - 1], [0, height - 1]], float)
         self.record(background, frame)
 
-    def new_instance(self, label: SceneLabel) -> int:
-        """Next Cityscapes instance id (id*1000+k, k counted per class from 0)."""
+    def new_instance(self, label: SceneLabel) -> int | None:
+        """Next Cityscapes instance id (id*1000+k, k counted per class from 0); None for a class
+        without instances (Mapillary-only objects filed under e.g. dynamic keep the class id)."""
+        if label.cs_id not in INSTANCE_CLASS_IDS:
+            return None
         k = self._next_instance.get(label.cs_id, 0)
         self._next_instance[label.cs_id] = k + 1
         return label.cs_id * 1000 + k

@@ -1,6 +1,6 @@
 """Geometry helpers: rectangles on the ground and on vertical planes, local shapes in metres (limbs,
-ellipses, irregular blobs) projected onto a plane, the outline of a union of polygons, and the
-log-uniform depth sampler."""
+ellipses, irregular blobs) projected onto a vertical plane or the ground, bands with a wobbly top,
+the outline of a union of polygons, and the log-uniform depth sampler."""
 
 from __future__ import annotations
 
@@ -25,6 +25,12 @@ def _log_uniform(rng: np.random.Generator, low: float, high: float) -> float:
     return float(math.exp(rng.uniform(math.log(low), math.log(max(high, low * 1.001)))))
 
 
+def _depth_in_view(rng: np.random.Generator, cam: _Camera, x: float, near: float, far: float) -> float:
+    """Log-uniform depth in [near, far], moved out to where the lateral offset ``x`` is in view."""
+    near = max(near, 1.1 * cam.depth_in_view(x))
+    return _log_uniform(rng, near, max(far, 1.5 * near))
+
+
 def _ground_quad(cam: _Camera, x0: float, x1: float, z0: float, z1: float, y: float = 0.0) -> Polygon:
     """Horizontal rectangle at height ``y``."""
     return cam.project([x0, x1, x1, x0], y, [z0, z0, z1, z1])
@@ -46,11 +52,25 @@ def _front_quads(cam: _Camera, z: float, x0, x1, y0, y1) -> np.ndarray:
     return cam.project(xs, ys, z)
 
 
+def _posts(cam: _Camera, zs: np.ndarray, x: float, width: float, y0: float, y1: float) -> np.ndarray:
+    """Thin upright rectangles facing the camera, centred on X = x at depths ``zs``; (n, 4, 2)."""
+    zs = np.atleast_1d(np.asarray(zs, float))[:, None]
+    xs = np.array([x - width / 2, x + width / 2, x + width / 2, x - width / 2])
+    ys = np.array([y0, y0, y1, y1])
+    return cam.project(xs, ys, zs)
+
+
 def _frontal(cam: _Camera, x: float, z: float, local: np.ndarray, direction: float = 1.0,
              base: float = 0.0) -> Polygon:
     """Project local (u, v) metres on the plane Z = z, u along ``direction``."""
     local = np.asarray(local, float)
     return cam.project(x + direction * local[:, 0], base + local[:, 1], z)
+
+
+def _on_ground(cam: _Camera, x: float, z: float, local: np.ndarray, y: float = 0.0) -> Polygon:
+    """Project local (u, v) metres lying on the plane Y = y, u along X and v along Z from (x, z)."""
+    local = np.asarray(local, float)
+    return cam.project(x + local[..., 0], y, z + local[..., 1])
 
 
 def _limb(p0: Sequence[float], p1: Sequence[float], width: float) -> np.ndarray:
@@ -72,6 +92,17 @@ def _blob(rng: np.random.Generator, centre: Sequence[float], rx: float, ry: floa
     t = np.linspace(0, 2 * np.pi, n, endpoint=False)
     r = 1.0 + rng.uniform(-0.18, 0.18, n)
     return np.stack((centre[0] + rx * r * np.cos(t), centre[1] + ry * r * np.sin(t)), -1)
+
+
+def _bumpy_band(cam: _Camera, x: float, z0: float, z1: float, heights: tuple[float, float],
+                rng: np.random.Generator, base: float = 0.0) -> Polygon:
+    """Band on the plane X = x whose top edge wobbles (hedges, tree lines, snowbanks)."""
+    zs = np.geomspace(z0, z1, 40)
+    top = base + rng.uniform(*heights) + np.convolve(rng.uniform(-1, 1, 44), np.ones(5) / 5, "valid") \
+        * (heights[1] - heights[0])
+    zs_all = np.concatenate(([z0], zs, [z1]))
+    ys_all = np.concatenate(([base], np.maximum(top, base + 0.2), [base]))
+    return cam.project(x, ys_all, zs_all)
 
 
 def _outline(polys: Sequence[Polygon], height: int, width: int) -> Polygon | None:
@@ -104,6 +135,15 @@ def _ground_quads_x(cam: _Camera, x0: float, x1: float, z0: np.ndarray, z1: np.n
     z0, z1 = np.atleast_1d(z0).astype(float), np.atleast_1d(z1).astype(float)
     xs = np.broadcast_to(np.array([x0, x1, x1, x0], float), (len(z0), 4))
     zs = np.stack((z0, z0, z1, z1), axis=-1)
+    return cam.project(xs, y, zs)
+
+
+def _ground_quads_z(cam: _Camera, x0: np.ndarray, x1: np.ndarray, z0: float, z1: float,
+                    y: float = 0.0) -> np.ndarray:
+    """Many ground strips spanning Z in [z0, z1] at lateral ranges [x0, x1]; (n, 4, 2)."""
+    x0, x1 = np.atleast_1d(x0).astype(float), np.atleast_1d(x1).astype(float)
+    xs = np.stack((x0, x1, x1, x0), axis=-1)
+    zs = np.broadcast_to(np.array([z0, z0, z1, z1], float), (len(x0), 4))
     return cam.project(xs, y, zs)
 
 

@@ -1,4 +1,5 @@
-"""Image-space overlays: ego vehicle hood and rectification border."""
+"""Image-space overlays: ego vehicle hood and rectification border; for Mapillary also a car mount
+(the camera bracket reaching in from the top edge)."""
 
 from __future__ import annotations
 
@@ -6,9 +7,10 @@ import numpy as np
 
 from topics.data.scene.camera import _Camera
 from topics.data.scene.canvas import _Canvas
-from topics.data.scene.labels import EGO_VEHICLE, RECTIFICATION_BORDER
-from topics.data.scene.palette import EGO_HOOD_COLOURS, TEX_PAINT, _jitter, _pick, _scaled
-from topics.data.scene.presence import PRESENCE
+from topics.data.scene.labels import CAR_MOUNT, EGO_VEHICLE, RECTIFICATION_BORDER
+from topics.data.scene.palette import EGO_HOOD_COLOURS, METAL_COLOURS, TEX_METAL, TEX_PAINT, _jitter, _pick, _scaled
+from topics.data.scene.presence import MAPILLARY_PRESENCE, PRESENCE
+from topics.data.scene.street import _StreetDetail
 
 
 def _draw_ego_hood(canvas: _Canvas, cam: _Camera, rng: np.random.Generator) -> None:
@@ -36,9 +38,23 @@ def _draw_border(canvas: _Canvas, cam: _Camera, rng: np.random.Generator) -> Non
     canvas.fill(strips, RECTIFICATION_BORDER, _jitter(rng, (8.0, 8.0, 10.0), 4.0), TEX_PAINT, record=True)
 
 
-def _draw_overlays(canvas: _Canvas, cam: _Camera, rng: np.random.Generator) -> None:
-    """Void regions that sit on top of the scene."""
+def _draw_car_mount(canvas: _Canvas, cam: _Camera, rng: np.random.Generator) -> None:
+    """A dark bracket with a rounded foot reaching down from the top edge near one corner."""
+    h, w = cam.height, cam.width
+    x = w * rng.uniform(0.05, 0.25)
+    x = x if rng.random() < 0.5 else w - x
+    reach, half = h * rng.uniform(0.05, 0.12), w * rng.uniform(0.01, 0.02)
+    arm = np.array([[x - half, -1.0], [x + half, -1.0], [x + half, reach], [x - half, reach]])
+    foot = np.stack((x + 2.5 * half * np.cos(np.linspace(0, np.pi, 9)), reach + 1.5 * half * np.sin(np.linspace(0, np.pi, 9))), -1)
+    canvas.fill([arm, foot], CAR_MOUNT, _scaled(_pick(rng, METAL_COLOURS), 0.4), TEX_METAL)
+
+
+def _draw_overlays(canvas: _Canvas, cam: _Camera, rng: np.random.Generator,
+                   detail: _StreetDetail | None = None) -> None:
+    """Void regions that sit on top of the scene (and a car mount for Mapillary)."""
     if rng.random() < PRESENCE["ego_vehicle"]:
         _draw_ego_hood(canvas, cam, rng)
+    if detail is not None and detail.rng.random() < MAPILLARY_PRESENCE["car_mount"]:
+        _draw_car_mount(canvas, cam, detail.rng)
     if rng.random() < PRESENCE["rectification_border"]:
         _draw_border(canvas, cam, rng)

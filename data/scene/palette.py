@@ -69,12 +69,28 @@ STATIC_COLOURS = ((54, 78, 60), (70, 70, 74), (110, 86, 60))
 EGO_HOOD_COLOURS = ((28, 30, 34), (60, 62, 70), (96, 30, 30), (180, 182, 186))
 UNLABELED_COLOURS = ((60, 56, 52), (44, 42, 40), (78, 74, 70))
 
+# Families of the classes drawn only for Mapillary.
+#: Nature: sand is a paler terrain, snow a grey-white close to an overcast sky.
+SAND_COLOURS = ((176, 160, 112), (190, 174, 126), (160, 146, 100), (198, 182, 146))
+SNOW_COLOURS = ((222, 226, 232), (206, 212, 220), (236, 238, 240))
+#: Flat family extra: a cycle track is the sidewalk with a small warm shift.
+BIKE_LANE_SHIFT = (7.0, -2.0, -4.0)
+#: Signage (store, advertisement, information and other signs): one print palette.
+SIGNAGE_COLOURS = ((204, 36, 44), (28, 98, 170), (238, 238, 232), (246, 196, 30), (36, 140, 76), (30, 30, 34))
+#: Free-standing street objects (bench, hydrant, mailbox, cone, ...) share the static palette.
+STREET_OBJECT_COLOURS = STATIC_COLOURS + ((150, 46, 40), (204, 156, 40), (60, 84, 120))
+STRIPE_COLOUR = (232, 232, 226)
+#: Animals: one fur and feather palette for birds and ground animals.
+FUR_COLOURS = ((120, 96, 72), (80, 66, 56), (164, 140, 112), (60, 58, 56), (200, 190, 176))
+DIRT_COLOURS = ((112, 92, 70), (96, 80, 62), (128, 108, 84))
+
 # --------------------------------------------------------------------------
 # Texture families
 # --------------------------------------------------------------------------
 
 TEX_PAINT, TEX_ASPHALT, TEX_PLASTER, TEX_FOLIAGE, TEX_GRASS = 0, 1, 2, 3, 4
 TEX_METAL, TEX_FABRIC, TEX_SKY, TEX_GLASS, TEX_BARK = 5, 6, 7, 8, 9
+TEX_GRAIN, TEX_WATER = 10, 11  # sand, snow, gravel, dirt; water (Mapillary only)
 
 
 def _frozen(values: Sequence, dtype: type = np.float32) -> np.ndarray:
@@ -96,14 +112,16 @@ GAUSSIAN_QUANTILES = _gaussian_quantiles()
 TEXTURE_AMPLITUDES = _frozen([
     (2.0, 1.5, 4.0), (9.0, 4.0, 6.0), (5.0, 4.0, 10.0), (7.0, 22.0, 10.0), (12.0, 5.0, 9.0),
     (3.0, 2.0, 4.0), (5.0, 3.0, 2.0), (1.0, 0.0, 3.0), (2.0, 2.0, 9.0), (9.0, 6.0, 3.0),
+    (10.0, 3.0, 5.0), (2.0, 7.0, 8.0),
 ])
 #: Per texture: RGB tint of that noise (foliage varies mostly in green).
 TEXTURE_TINTS = _frozen([
     (1, 1, 1), (1, 1, 1), (1.0, 0.95, 0.9), (0.7, 1.0, 0.45), (0.9, 1.0, 0.6),
     (1, 1, 1), (1, 1, 1), (0.9, 0.95, 1.0), (1.0, 1.0, 1.1), (1.0, 0.9, 0.8),
+    (1.0, 0.97, 0.9), (0.85, 0.95, 1.05),
 ])
-#: Per texture: 1 for ground surfaces (asphalt, grass), the only ones that receive cast shadows.
-SHADOW_RECEIVERS = _frozen([0, 1, 0, 0, 1, 0, 0, 0, 0, 0])
+#: Per texture: 1 for ground surfaces (asphalt, grass, grain), the only ones that receive cast shadows.
+SHADOW_RECEIVERS = _frozen([0, 1, 0, 0, 1, 0, 0, 0, 0, 0, 1, 0])
 
 
 # --------------------------------------------------------------------------

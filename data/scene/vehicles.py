@@ -1,5 +1,7 @@
 """Vehicles: one box model and one shared palette for cars, trucks, buses, caravans, trailers and the
-tram (train) on its rails; their shapes, parts, lane and parking slots."""
+tram (train) on its rails; their shapes, parts, lane and parking slots. For Mapillary also other
+vehicles (tractor-like: bonnet, glazed cab, big rear wheels) in the lanes, and boats (hull, cabin)
+moored on the water or carried on a trailer, in the same palette."""
 
 from __future__ import annotations
 
@@ -11,8 +13,20 @@ import numpy as np
 
 from topics.data.scene.camera import _Camera
 from topics.data.scene.canvas import _Canvas, _DrawFn
-from topics.data.scene.geometry import Polygon, _front_quads, _frontal, _ground_quad, _limb, _log_uniform, _min_width, _outline, _side_quads
-from topics.data.scene.labels import BUS, CAR, CARAVAN, TRAILER, TRAIN, TRUCK, SceneLabel
+from topics.data.scene.geometry import (
+    Polygon,
+    _depth_in_view,
+    _front_quads,
+    _frontal,
+    _ground_quad,
+    _limb,
+    _log_uniform,
+    _min_width,
+    _outline,
+    _side_quads,
+)
+from topics.data.scene.labels import BOAT, BUS, CAR, CARAVAN, OTHER_VEHICLE, TRAILER, TRAIN, TRUCK, SceneLabel
+from topics.data.scene.nature import WATER_LEVEL
 from topics.data.scene.palette import (
     HEAD_LIGHT,
     HUB_COLOUR,
@@ -30,8 +44,8 @@ from topics.data.scene.palette import (
     _pick,
     _scaled,
 )
-from topics.data.scene.presence import PRESENCE
-from topics.data.scene.street import SIDES, _Street
+from topics.data.scene.presence import MAPILLARY_PRESENCE, PRESENCE
+from topics.data.scene.street import SIDES, _Street, _StreetDetail
 
 #: Vehicle box sizes in metres: (length range, width range, height range).
 VEHICLE_SIZES = MappingProxyType({
@@ -41,10 +55,13 @@ VEHICLE_SIZES = MappingProxyType({
     "train": ((22.0, 45.0), (2.5, 2.7), (3.4, 3.9)),
     "caravan": ((5.0, 7.5), (2.2, 2.4), (2.5, 2.9)),
     "trailer": ((4.0, 8.0), (2.2, 2.5), (1.3, 3.2)),
+    "other": ((3.2, 4.4), (1.7, 2.1), (2.5, 2.9)),
 })
 VEHICLE_LABELS = MappingProxyType({
     "car": CAR, "truck": TRUCK, "bus": BUS, "train": TRAIN, "caravan": CARAVAN, "trailer": TRAILER,
+    "other": OTHER_VEHICLE,
 })
+BOAT_TRAILER_SIZE = ((4.5, 6.5), (2.0, 2.3), (0.6, 0.7))
 
 
 @dataclass(frozen=True)
@@ -124,6 +141,25 @@ def _truck_plan(rng: np.random.Generator, x0: float, x1: float, z0: float, size:
     return _VehiclePlan(boxes, windows, screen, lights, tuple((z, 0.5) for z in axles))
 
 
+def _tractor_plan(rng: np.random.Generator, x0: float, x1: float, z0: float, size: tuple, body: Colour,
+                  oncoming: bool) -> _VehiclePlan:
+    """Low bonnet, a tall glazed cab over big rear wheels, small front wheels (other vehicle)."""
+    length, _, height = size
+    front, rear = (z0, z0 + 0.45 * length), (z0 + 0.45 * length, z0 + length)
+    if not oncoming:
+        front, rear = (z0 + 0.55 * length, z0 + length), (z0, z0 + 0.55 * length)
+    chassis = _Box(x0 + 0.3, x1 - 0.3, 0.45, 0.9, z0, z0 + length, TYRE_COLOUR)
+    bonnet = _Box(x0 + 0.25, x1 - 0.25, 0.7, 1.5, front[0], front[1], body)
+    cab = _Box(x0 + 0.1, x1 - 0.1, 0.9, height, rear[0], rear[1], body)
+    # painter's order inside the vehicle: the chassis (its near face carries the lights), then far to near
+    boxes, cab_index = ((chassis, cab, bonnet), 1) if oncoming else ((chassis, bonnet, cab), 2)
+    windows = ((cab_index, rear[0] + 0.15, rear[1] - 0.15, 1.6, height - 0.1),)
+    screen = ((cab_index, x0 + 0.2, x1 - 0.2, 1.6, height - 0.1),)
+    lights = ((x0 + 0.3, x0 + 0.5, 1.2, 1.35), (x1 - 0.5, x1 - 0.3, 1.2, 1.35))
+    wheels = ((sum(rear) / 2, 0.75), (sum(front) / 2, 0.45))
+    return _VehiclePlan(boxes, windows, screen, lights, wheels, plate=False)
+
+
 def _long_plan(rng: np.random.Generator, x0: float, x1: float, z0: float, size: tuple, body: Colour,
                pitch: float, floor: float, wheel: float) -> _VehiclePlan:
     """Single long box with a window band (bus, train, caravan, trailer)."""
@@ -146,6 +182,8 @@ def _vehicle_plan(rng: np.random.Generator, kind: str, x0: float, x1: float, z0:
         return _car_plan(rng, x0, x1, z0, size, body, oncoming)
     if kind == "truck":
         return _truck_plan(rng, x0, x1, z0, size, body, oncoming)
+    if kind == "other":
+        return _tractor_plan(rng, x0, x1, z0, size, body, oncoming)
     if kind == "trailer":
         plan = _long_plan(rng, x0, x1, z0, size, body, 99.0, 0.55, 0.38)
         return replace(plan, side_windows=(), end_windows=())
@@ -265,9 +303,14 @@ def _free(occupied: dict[int, list[tuple[float, float]]], key: int, z0: float, z
     return all(z1 + 1.5 < a or z0 > b + 1.5 for a, b in occupied.get(key, []))
 
 
-def _vehicle_items(cam: _Camera, street: _Street, rng: np.random.Generator) -> list[tuple[float, _DrawFn]]:
-    """Cars, trucks, buses, caravans, trailers in lanes or parked, and a tram on its rails."""
-    occupied: dict[int, list[tuple[float, float]]] = {}
+def _vehicle_items(cam: _Camera, street: _Street, rng: np.random.Generator,
+                   occupied: dict[int, list[tuple[float, float]]] | None = None) -> list[tuple[float, _DrawFn]]:
+    """Cars, trucks, buses, caravans, trailers in lanes or parked, and a tram on its rails.
+
+    The depth ranges taken per lane or parking slot are recorded in ``occupied`` (for the vehicles
+    only Mapillary adds).
+    """
+    occupied = {} if occupied is None else occupied
     items = []
     kinds = _vehicle_kinds(rng)
     if street.rail_x is not None and rng.random() < PRESENCE["train_on_rails"]:
@@ -289,4 +332,62 @@ def _vehicle_items(cam: _Camera, street: _Street, rng: np.random.Generator) -> l
                 items.append((z0, functools.partial(_draw_vehicle, kind=kind, x=x, z0=z0, size=size,
                                                     oncoming=oncoming)))
                 break
+    return items
+
+
+def _draw_boat(canvas: _Canvas, cam: _Camera, rng: np.random.Generator, x: float, z0: float, length: float,
+               base: float, sign: float) -> None:
+    """A boat lying along the street with its side on the plane X = x: hull with a raised bow, stern
+    face, cabin with windows; ``sign`` points away from the camera across the hull."""
+    hull_colour, cabin_colour = (_jitter(rng, _pick(rng, VEHICLE_COLOURS)) for _ in range(2))
+    width, top = rng.uniform(1.8, 2.4), base + rng.uniform(0.8, 1.1)
+    zs = np.array([z0, z0 + length - 1.2, z0 + length, z0])
+    ys = np.array([base, base, top + 0.25, top])
+    hull = cam.project(x, ys, zs)
+    stern = _front_quads(cam, z0, min(x, x + sign * width), max(x, x + sign * width), base, top)
+    canvas.fill(list(stern), BOAT, _scaled(hull_colour, 0.8), TEX_PAINT)
+    canvas.fill([hull], BOAT, hull_colour, TEX_PAINT)
+    cabin = (z0 + 0.25 * length, z0 + 0.6 * length)
+    inset = x + sign * 0.3
+    canvas.fill(list(_side_quads(cam, inset, *cabin, top, top + 1.1)), BOAT, cabin_colour, TEX_PAINT)
+    canvas.fill(list(_side_quads(cam, inset, cabin[0] + 0.2, cabin[1] - 0.2, top + 0.5, top + 0.95)), BOAT,
+                VEHICLE_GLASS, TEX_GLASS)
+
+
+def _draw_boat_trailer(canvas: _Canvas, cam: _Camera, rng: np.random.Generator, x: float, z0: float,
+                       size: tuple) -> None:
+    """A low trailer carrying a boat (trailer and boat labels), parked facing away."""
+    _draw_vehicle(canvas, cam, rng, "trailer", x, z0, size, False)
+    x0, x1 = x - size[1] / 2, x + size[1] / 2
+    near_x, sign = (x0, 1.0) if x0 > 0 else ((x1, -1.0) if x1 < 0 else (x0, 1.0))
+    _draw_boat(canvas, cam, rng, near_x, z0 - 0.3, size[0] + 0.6, size[2], sign)
+
+
+def _mapillary_vehicle_items(cam: _Camera, street: _Street, detail: _StreetDetail,
+                             occupied: dict[int, list[tuple[float, float]]]) -> list[tuple[float, _DrawFn]]:
+    """An other vehicle in a lane, a boat on a trailer in a free slot, a boat moored on the water, and
+    more of the rare caravans and trailers (so that their classes have training images)."""
+    rng = detail.rng
+    items = []
+    slots = _vehicle_slots(street)
+    for kind, key in (("other", "other_vehicle"), ("boat_trailer", "boat_on_trailer"), ("caravan", "extra_caravan"),
+                      ("trailer", "extra_trailer")):
+        if rng.random() > MAPILLARY_PRESENCE[key]:
+            continue
+        size = tuple(rng.uniform(*r) for r in (BOAT_TRAILER_SIZE if kind == "boat_trailer" else VEHICLE_SIZES[kind]))
+        for _ in range(8):
+            slot, x, oncoming = slots[int(rng.integers(len(slots)))]
+            z0 = _log_uniform(rng, street.z_bottom * 0.9, 40.0)
+            if _free(occupied, slot, z0, z0 + size[0]):
+                occupied.setdefault(slot, []).append((z0, z0 + size[0]))
+                draw = (functools.partial(_draw_boat_trailer, x=x, z0=z0, size=size) if kind == "boat_trailer"
+                        else functools.partial(_draw_vehicle, kind=kind, x=x, z0=z0, size=size, oncoming=oncoming))
+                items.append((z0, draw))
+                break
+    if detail.water_side is not None and rng.random() < MAPILLARY_PRESENCE["boat_on_water"]:
+        side, sign = SIDES[detail.water_side]
+        x = sign * (street.line[side] + rng.uniform(3.0, 5.0))
+        z0 = _depth_in_view(rng, cam, x, max(street.z_bottom * 1.5, 8.0), 35.0)
+        items.append((z0, functools.partial(_draw_boat, x=x, z0=z0, length=rng.uniform(5.0, 9.0), base=WATER_LEVEL,
+                                            sign=sign)))
     return items

@@ -1,6 +1,9 @@
-"""Tests for the procedural street-scene renderer (``topics.data.scene``)."""
+"""Tests for the procedural street-scene renderer (``topics.data.scene``), as drawn for Cityscapes
+(the Mapillary-only detail is tested in test_mapillary_scene.py)."""
 
 from __future__ import annotations
+
+import hashlib
 
 import cv2
 import numpy as np
@@ -229,6 +232,27 @@ def test_position_adds_information_beyond_colour(small_scenes):
     colour_only, _ = _fit_and_score(small_scenes, _coarse_colour_bins, 512)
     with_position, _ = _fit_and_score(small_scenes, _colour_position_bins, 512 * 64)
     assert with_position > colour_only + 0.03, (colour_only, with_position)
+
+
+# What the renderer gave for Cityscapes before the Mapillary-only classes were added: they must not
+# change a single Cityscapes label, instance or polygon (the image means are checked to a tolerance
+# so that other CPUs' float rounding cannot fail the test).
+PINNED_LABEL_SHA256 = "c2cf968b761c6f0d2d66e30d27a06592a7d79113ee91c06ba9ff7684f6916966"
+PINNED_IMAGE_MEAN = (107.73355, 105.06711, 99.10172)
+
+
+def test_cityscapes_output_is_pinned():
+    digest, means = hashlib.sha256(), []
+    for i in range(4):
+        s = scene.render_scene(np.random.default_rng((2025, i)), 64, 128)
+        digest.update(s.cityscapes_ids.tobytes())
+        digest.update(s.instance_ids.tobytes())
+        for name, points in s.polygons:
+            digest.update(name.encode())
+            digest.update(points.tobytes())
+        means.append(s.image.reshape(-1, 3).mean(0))
+    assert digest.hexdigest() == PINNED_LABEL_SHA256
+    np.testing.assert_allclose(np.mean(means, 0), PINNED_IMAGE_MEAN, atol=0.05)
 
 
 def test_full_resolution_scene():

@@ -76,7 +76,7 @@ def test_mapillary_format_writes_the_same_scenes(tmp_path):
     keys = [p.stem for p in (out / "training" / "images").glob("*.jpg")]
     assert all(len(k) == 22 for k in keys)
     index = build_label_index(out, "mapillary", "train", workers=1)
-    first = scene.render_scene(np.random.default_rng((3, 0, 0)), 64, 128)
+    first = scene.render_scene(np.random.default_rng((3, 0, 0)), 64, 128, mapillary_detail=True)
     key = synthetic.mapillary_key(3, "train", 0)
     row = [i for i, s in enumerate(index.samples) if s.name == key][0]
     assert np.array_equal(index.counts[row], np.bincount(first.mapillary_ids.ravel(), minlength=256))
@@ -101,11 +101,11 @@ def test_failed_generation_leaves_the_old_dataset_intact(tmp_path, monkeypatch):
     calls = {"n": 0}
     original = scene.render_scene
 
-    def failing(rng, height, width):
+    def failing(rng, height, width, **options):
         calls["n"] += 1
         if calls["n"] == 5:
             raise RuntimeError("disk full")
-        return original(rng, height, width)
+        return original(rng, height, width, **options)
 
     monkeypatch.setattr(scene, "render_scene", failing)
     with pytest.raises(RuntimeError):
