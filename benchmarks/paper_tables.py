@@ -1,8 +1,9 @@
 """Regenerate the paper's tables on the synthetic benchmark: methods x protocols, ablations,
 per-step plots and a report on the paper's claims. One command; every run resumes.
 
-    .venv/bin/python benchmarks/paper_tables.py --out runs/paper --quick     # about 7 minutes
-    .venv/bin/python benchmarks/paper_tables.py --out runs/paper             # hours; rerun to resume
+    .venv/bin/python benchmarks/paper_tables.py --out runs/paper --quick            # about 3 minutes
+    .venv/bin/python benchmarks/paper_tables.py --out runs/paper --jobs 2           # about 2 hours; rerun to resume
+    .venv/bin/python benchmarks/paper_tables.py --out runs/paper-mapillary --dataset mapillary --jobs 2   # Table II
 
 Every experiment is one ``topics-train`` run folder under OUT/runs/; an interrupted command reruns
 only what is missing. The same schedule applies to every method (CPU-sized versions of each
@@ -28,7 +29,15 @@ from pathlib import Path
 PROTOCOLS = ("14-1", "10-1", "7-18h", "7-5-4h")
 METHODS = ("finetune", "mib", "plop", "mib-awt", "dkd", "microseg", "topics")
 EUCLIDEAN = {"finetune", "mib", "plop", "mib-awt", "dkd", "microseg"}
-GROUP_NAMES = {"14-1": ("1-14", "15-19"), "10-1": ("1-10", "11-19"), "7-18h": ("1-7", "8-25"), "7-5-4h": ("1-7", "8-25")}
+MAPILLARY_PROTOCOLS = ("39-21h", "51-30")  # the Mapillary section: the paper's Table II on two of its four protocols
+
+
+def group_names(protocol: str, dataset: str) -> tuple[str, str]:
+    """Column names of the base and the later classes, e.g. ("1-14", "15-19") for 14-1."""
+    from topics.protocol import load_protocol
+
+    counts = [sum(name != "void" for name in task) for task in load_protocol(protocol, dataset).tasks]
+    return f"1-{counts[0]}", f"{counts[0] + 1}-{sum(counts)}"
 
 
 @dataclass(frozen=True)
@@ -44,6 +53,7 @@ class Mode:
     height: int = 128
     width: int = 256
     crop: str = "64x128"
+    dataset: str = "cityscapes"
     curvatures: tuple[float, ...] = (0.1, 1.0, 2.0, 5.0, 10.0)
     taxonomies: tuple[str, ...] = ("h2", "h3a", "h4", "h4a", "h5a", "h6")
     schedule_ablation: bool = True
@@ -52,11 +62,16 @@ class Mode:
 QUICK = Mode(train=60, val=20, epochs_base=2, epochs_incremental=1, seeds=(0,), protocols=("14-1", "7-18h"),
              methods=("finetune", "mib", "topics"), ablations=True, curvatures=(1.0, 2.0, 5.0), taxonomies=("h2", "h6"),
              schedule_ablation=False)
-FULL = Mode(train=300, val=100, epochs_base=40, epochs_incremental=10, seeds=(0, 1, 2), protocols=PROTOCOLS,
+FULL = Mode(train=300, val=100, epochs_base=24, epochs_incremental=6, seeds=(0, 1, 2), protocols=PROTOCOLS,
             methods=METHODS, ablations=True)
 """The benchmark scale: half-resolution scenes (128x256) and quarter crops, as the demo's 256x512 scenes
 and 128x256 crops scaled down 2x, so the whole run fits two hours on 2 cores (benchmarks/results/
 learning_curves.md shows what the base step gives at 20 to 160 epochs at this scale)."""
+MAPILLARY = dataclasses.replace(FULL, protocols=MAPILLARY_PROTOCOLS, ablations=False, dataset="mapillary")
+QUICK_MAPILLARY = dataclasses.replace(QUICK, train=120, protocols=MAPILLARY_PROTOCOLS, ablations=False, dataset="mapillary")
+"""``--dataset mapillary``: the same schedule on synthetic Mapillary scenes (all 111 classes, the
+146-node tree), every method and both bounds on 39-21h and 51-30, no ablations (120 training images
+in the quick version, the fewest that hold every class of both protocols)."""
 
 
 @dataclass(frozen=True)
@@ -173,7 +188,8 @@ def run(experiment: Experiment, data: Path, out: Path, mode: Mode, log, threads:
         source = out / "runs" / experiment.base_from / "step0.pt"
         if source.is_file():
             shutil.copy(source, folder / "step0.pt")
-    cmd = [str(Path(sys.executable).parent / "topics-train"), "--data", str(data), "--out", str(folder), "--protocol", experiment.protocol,
+    cmd = [str(Path(sys.executable).parent / "topics-train"), "--data", str(data), "--out", str(folder), "--dataset", mode.dataset,
+           "--protocol", experiment.protocol,
            "--method", experiment.method, "--seed", str(experiment.seed), "--epochs-base", str(mode.epochs_base),
            "--epochs-incremental", str(mode.epochs_incremental), "--crop", mode.crop, "--threads", str(threads),
            *experiment.options]
@@ -215,7 +231,8 @@ def fmt(values: list[float | None]) -> str:
 
 
 def main_table(results: dict, mode: Mode) -> str:
-    head = "| method | " + " | ".join(f"{p}: {GROUP_NAMES[p][0]} | {GROUP_NAMES[p][1]} | all" for p in mode.protocols) + " |"
+    names = {p: group_names(p, mode.dataset) for p in mode.protocols}
+    head = "| method | " + " | ".join(f"{p}: {names[p][0]} | {names[p][1]} | all" for p in mode.protocols) + " |"
     rows = [head, "|" + "---|" * (1 + 3 * len(mode.protocols))]
     labels = {"joint": "joint (TOPICS head)", "joint-flat": "joint (flat softmax head)"}
     for method in (*mode.methods, *BOUNDS):
@@ -332,10 +349,10 @@ def claims(results: dict, mode: Mode, tables: dict) -> list[dict]:
 
 def write_report(out: Path, mode: Mode, results: dict, args, plots: list[str], claim_rows: list[dict], notes: str) -> None:
     lines = [
-        "# TOPICS paper tables on the synthetic benchmark",
+        f"# TOPICS paper tables on the synthetic {'Mapillary Vistas v2.0' if mode.dataset == 'mapillary' else 'Cityscapes'} benchmark",
         "",
         f"Command: `{' '.join(sys.argv)}`  ",
-        f"Mode: {'quick' if args.quick else 'full'}{'' if mode == (QUICK if args.quick else FULL) else ' (resized by command-line overrides)'}; "
+        f"Mode: {'quick' if args.quick else 'full'}{'' if mode == default_mode(args) else ' (resized by command-line overrides)'}; "
         f"{args.jobs} experiment(s) side by side; data: {mode.train} train + {mode.val} val synthetic images at {mode.height}x{mode.width} (seed 0), "
         f"training crops {mode.crop}; epochs: base {mode.epochs_base}, incremental {mode.epochs_incremental}; seeds: {', '.join(map(str, mode.seeds))}.  ",
         f"Machine: {os.cpu_count()} CPUs, {platform_line()}; mIoU (%) on the val split after the last step (mean ± std over seeds).",
@@ -360,7 +377,7 @@ def write_report(out: Path, mode: Mode, results: dict, args, plots: list[str], c
 
 
 def check_image_size(data: Path, mode: Mode) -> None:
-    """Stop, in one line, when a given synthetic dataset was rendered at another size than the mode's."""
+    """Stop, in one line, when a given synthetic dataset was rendered at another size or format than the mode's."""
     stamp = data / "synthetic.json"
     if not stamp.is_file():
         return  # real data: its size is what it is
@@ -368,6 +385,14 @@ def check_image_size(data: Path, mode: Mode) -> None:
     if (described.get("height"), described.get("width")) != (mode.height, mode.width):
         raise SystemExit(f"error: {data} holds {described.get('height')}x{described.get('width')} images, this mode uses "
                          f"{mode.height}x{mode.width}; regenerate it or omit --data")
+    if described.get("format", "cityscapes") != mode.dataset:
+        raise SystemExit(f"error: {data} holds {described.get('format')} scenes, this mode uses {mode.dataset}; regenerate it or omit --data")
+
+
+def default_mode(args) -> Mode:
+    if args.dataset == "mapillary":
+        return QUICK_MAPILLARY if args.quick else MAPILLARY
+    return QUICK if args.quick else FULL
 
 
 def platform_line() -> str:
@@ -384,6 +409,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--quick", action="store_true", help="a small version (about 7 minutes on 2 cores)")
+    parser.add_argument("--dataset", choices=("cityscapes", "mapillary"), default="cityscapes",
+                        help="synthetic Cityscapes (the main tables and ablations) or Mapillary (the Table II section)")
     parser.add_argument("--data", type=Path, help="an existing synthetic dataset (default: generated under OUT)")
     parser.add_argument("--notes", type=Path, help="Markdown notes on the claims to include in the report")
     parser.add_argument("--jobs", type=int, default=1, help="experiments run side by side; CPU threads are split among them")
@@ -391,7 +418,7 @@ def main() -> None:
         parser.add_argument(f"--{name}", type=int, help=f"override the mode's {name.replace('-', ' ')}")
     parser.add_argument("--seeds", type=int, help="override the number of seeds (0..N-1)")
     args = parser.parse_args()
-    mode = QUICK if args.quick else FULL
+    mode = default_mode(args)
     overrides = {key: getattr(args, key) for key in ("train", "val", "epochs_base", "epochs_incremental") if getattr(args, key)}
     if args.seeds:
         overrides["seeds"] = tuple(range(args.seeds))
@@ -405,9 +432,10 @@ def main() -> None:
     log = lambda text: print(f"[{time.strftime('%H:%M:%S')}] {text}", flush=True)  # noqa: E731
     data = args.data or args.out / "data"
     if not args.data and not (data / "synthetic.json").is_file():
-        from topics.data.synthetic import SyntheticConfig, generate_synthetic
+        from topics.data.synthetic import DataFormat, SyntheticConfig, generate_synthetic
 
-        generate_synthetic(data, SyntheticConfig(train=mode.train, val=mode.val, height=mode.height, width=mode.width, seed=0), overwrite=True)
+        generate_synthetic(data, SyntheticConfig(train=mode.train, val=mode.val, height=mode.height, width=mode.width, seed=0,
+                                                   format=DataFormat(mode.dataset)), overwrite=True)
     check_image_size(data, mode)
     experiments = main_experiments(mode)
     if mode.ablations:
