@@ -229,3 +229,14 @@ def test_loss_stride_subsamples_the_labels_the_losses_see(stride, config_for, ti
     train_run(config, tiny_synthetic, tmp_path / "run", 0, 0)
     crop = config.schedule.crop
     assert seen and set(seen) == {(crop[0] // stride, crop[1] // stride)}
+
+
+@pytest.mark.parametrize(("loss", "flat"), [("flat-bce", True), ("tree-min", False), ("hierarchical-bce", False)])
+def test_only_the_flat_bce_ablation_drops_the_taxonomy_nodes(loss, flat, config_for, tiny_synthetic):
+    # flat BCE is "no taxonomy": one sigmoid per labelled class; over the tree's internal nodes too,
+    # every pixel would be a positive of its ancestors' channels under a loss that knows no tree
+    plan = resolve_plan(config_for("topics", method_options={"hierarchical_loss": loss}), tiny_synthetic, None)
+    for step in plan.steps:
+        assert step.space.flat is flat
+        labelled = {name for task in plan.protocol.tasks[: step.space.step + 1] for name in task}
+        assert (set(step.space.names) <= labelled | {"void"}) is flat

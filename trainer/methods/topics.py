@@ -25,6 +25,7 @@ import torch.nn.functional as F
 from torch import Tensor
 
 from topics.errors import ConfigError
+from topics.protocol import ProtocolStep
 from topics.trainer.ablation_losses import flat_bce, margin_loss, path_bce, path_cross_entropy
 from topics.trainer.decision import DecisionRule, pseudo_labels
 from topics.trainer.heads import HyperbolicHead, NewClassInit
@@ -76,9 +77,11 @@ class Topics(Method):
     name = "topics"
     Options = TopicsOptions
 
-    @property
-    def flat(self) -> bool:
-        return self.options.hierarchical_loss is HierarchicalLoss.FLAT_BCE
+    def class_spaces(self, steps: tuple[ProtocolStep, ...]) -> tuple[ProtocolStep, ...]:
+        """The taxonomy's nodes, or for the flat-BCE ablation the labelled classes only (no taxonomy)."""
+        if self.options.hierarchical_loss is HierarchicalLoss.FLAT_BCE:
+            return tuple(step.flattened() for step in steps)
+        return steps
 
     @property
     def decision_rule(self) -> DecisionRule:
