@@ -5,8 +5,8 @@ argmax (Resize + ArgMax). The shipped one (``topics.export.fold.restricted_argma
 form of ``topics.trainer.decision.quad_restricted_max``) blends only each quad's 7 slots — the 4
 cells' best candidates and the 3 best by the quad mean — to full resolution. Both graphs take the
 (1, N, h, w) scores and return (1, H, W) labels; static sizes, random scores (the time does not
-depend on the values). The restricted graph's labels are checked against the rule's PyTorch form
-in ``decision_candidates.py`` (``restricted_decision``); its agreement with the exact decision on
+depend on the values). The restricted graph's labels are checked against its PyTorch twin,
+the trainer's ``quad_restricted_max``; its agreement with the exact decision on
 trained models is what ``decision_candidates.py`` and ``tests/trainer/test_quad_decision.py`` measure.
 
     .venv/bin/python benchmarks/decision_restricted_speed.py --json benchmarks/results/decision_restricted_speed.json
@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -27,11 +26,7 @@ from onnx import TensorProto, helper
 from topics.export.fold import GraphBuilder, restricted_argmax
 from topics.onnx_session import cpu_session
 from topics.timing import interleaved_times
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from decision_candidates import restricted_decision as rule_in_torch  # noqa: E402  (the rule's reference)
-
-SLOTS_BY_MEAN = 3
+from topics.trainer.decision import quad_restricted_max
 
 
 def _model(g: GraphBuilder, candidates: int, low: tuple[int, int], size: tuple[int, int]) -> bytes:
@@ -72,7 +67,7 @@ def main() -> None:
         exact = cpu_session(exact_decision(candidates, low, size), args.threads)
         restricted = cpu_session(restricted_decision(candidates, low, size), args.threads)
         feeds[candidates] = {"scores": scores}
-        reference = rule_in_torch(torch.from_numpy(scores), size, f"corner-top1+mean-top{SLOTS_BY_MEAN}").numpy()
+        reference = quad_restricted_max(torch.from_numpy(scores), size)[1].numpy()
         matches[candidates] = float((restricted.run(None, feeds[candidates])[0] == reference).mean())
         calls[f"exact/{candidates}"] = lambda s=exact, f=feeds[candidates]: s.run(None, f)
         calls[f"restricted/{candidates}"] = lambda s=restricted, f=feeds[candidates]: s.run(None, f)
@@ -81,7 +76,7 @@ def main() -> None:
         print(f"{name:16s} {ms:6.2f} ms")
     for candidates, share in matches.items():
         print(f"{candidates} candidates: restricted / exact {medians[f'restricted/{candidates}'] / medians[f'exact/{candidates}']:.2f}x; "
-              f"the graph decides as the rule's PyTorch form on {100 * share:.2f} % of pixels")
+              f"the graph decides as quad_restricted_max on {100 * share:.2f} % of pixels")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps({"threads": args.threads, "size": list(size), "rounds": args.rounds, "runs": args.runs,

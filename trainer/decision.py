@@ -62,14 +62,6 @@ def decide(logits: Tensor, decode: Tensor, candidates: Tensor,
     return candidates[arg], score_log_probability(best, rule)
 
 
-def upsampled_scores(logits: Tensor, decode: Tensor, size: tuple[int, int], rule: DecisionRule = DecisionRule.PATH_PRODUCT) -> Tensor:
-    """(B, C, h, w) logits at the output stride -> (B, N, H, W) candidate scores at ``size``:
-    scored at the output stride, then upsampled bilinearly (half-pixel centres, as ONNX Resize).
-    Its argmax is the exact decision that ``quad_restricted_max`` approximates."""
-    scores = candidate_scores(logits, decode, rule)
-    return torch.nn.functional.interpolate(scores, size=size, mode="bilinear", align_corners=False)
-
-
 QUAD_SLOTS_BY_MEAN = 3
 """Candidates per quad chosen by the mean of its 4 cells' scores, beside each cell's best: the
 smallest rule that kept every image ≥ 99.9 % in agreement (benchmarks/decision_candidates.py)."""
