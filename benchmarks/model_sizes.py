@@ -12,6 +12,7 @@ Each preset trains in its own run folder under ``--out`` (resumable; a finished 
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 import subprocess
 import sys
@@ -22,7 +23,7 @@ import torch
 
 from topics.export.decode_plan import plan_decode
 from topics.export.exporter import ExportConfig, export_checkpoint
-from topics.export.quantize import quantize_model
+from topics.export.quantize import QuantConfig, quantize_model
 from topics.export.reference import ReferencePipeline
 from topics.onnx_session import cpu_session
 from topics.runtime.evaluate import evaluate_model
@@ -78,7 +79,7 @@ def main() -> None:
         checkpoint = train(size, args)
         fp32, int8 = args.out / f"{size.value}.onnx", args.out / f"{size.value}.int8.onnx"
         export_checkpoint(checkpoint, fp32, ExportConfig(parity_images=2), args.data)
-        quantize_model(fp32, int8, args.data)
+        quantize_model(fp32, int8, args.data, QuantConfig(max_miou_drop=math.inf))
         rows[size.value] = {**cost(checkpoint), "miou_all": {name: evaluate_model(path, args.data, "val", args.threads)["miou_all"]
                                                              for name, path in (("fp32", fp32), ("int8", int8))}}
         sessions[f"{size.value}/fp32"], sessions[f"{size.value}/int8"] = cpu_session(fp32, args.threads), cpu_session(int8, args.threads)

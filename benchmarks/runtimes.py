@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import statistics
 import tempfile
 from pathlib import Path
@@ -30,9 +31,10 @@ from onnx import TensorProto, helper, numpy_helper
 
 from topics.export.decode_plan import plan_decode
 from topics.export.exporter import ExportConfig, export_checkpoint
-from topics.export.quantize import quantize_model
+from topics.export.quantize import QuantConfig, quantize_model
 from topics.export.reference import ReferencePipeline
 from topics.onnx_session import cpu_session
+from topics.runtime.bench import environment
 from topics.timing import interleaved_times
 from topics.trainer.checkpoint import Checkpoint
 
@@ -74,7 +76,7 @@ def main() -> None:
         dynamic, static = Path(tmp) / "m.onnx", Path(tmp) / "static.onnx"
         export_checkpoint(args.checkpoint, dynamic, ExportConfig(parity_images=2), args.data)
         export_checkpoint(args.checkpoint, static, ExportConfig(parity_images=2, static_size=(height, width)), args.data)
-        int8_report = quantize_model(dynamic, Path(tmp) / "m.int8.onnx", args.data, 32)
+        int8_report = quantize_model(dynamic, Path(tmp) / "m.int8.onnx", args.data, QuantConfig(max_miou_drop=math.inf))
         image = np.random.default_rng(0).integers(0, 256, (1, height, width, 3), dtype=np.uint8)
         checkpoint = Checkpoint.load(args.checkpoint)
         pipeline = ReferencePipeline(checkpoint.build_model().eval(), plan_decode(checkpoint.class_space(), 0.5))
@@ -100,7 +102,7 @@ def main() -> None:
     peak = conv_flops / (medians["conv3x3_microbenchmark"] / 1000)
     achieved = flops / (medians["onnxruntime_fp32"] / 1000)
     result = {
-        "input": [1, height, width, 3], "threads": args.threads, "rounds": args.rounds, "runs_per_round": args.runs,
+        "input": [1, height, width, 3], "threads": args.threads, "rounds": args.rounds, "runs_per_round": args.runs, "environment": environment(),
         "median_ms": medians, "all_ms": times,
         "speedup_vs_pytorch_eager": {name: medians["pytorch_eager"] / medians[name] for name in ("onnxruntime_fp32", "opencv_dnn", "onnxruntime_int8")},
         "int8": {k: v for k, v in int8_report.items() if k != "summary"},

@@ -24,6 +24,7 @@ def export(
     int8: bool = typer.Option(False, "--int8", help="Also write MODEL.int8.onnx: static QDQ quantisation (needs --calib)."),
     calib: Optional[Path] = typer.Option(None, help="Folder of calibration images (or a dataset) for --int8."),
     calib_images: int = typer.Option(32, help="Calibration images used for --int8."),
+    max_miou_drop: float = typer.Option(1.0, help="--int8 writes the copy only if its val mIoU is at most this many pp below FP32 (inf: no gate)."),
     json_path: Optional[Path] = typer.Option(None, "--json", help="Write the export report as JSON."),
     version: bool = version_option(),
 ) -> None:
@@ -34,6 +35,17 @@ def export(
 
     if int8 and calib is None:
         raise ConfigError("--int8 needs calibration images: pass --calib DIR")
+    if int8:
+        import math
+
+        from topics.export.quantize import QuantConfig, evaluation_data
+
+        quant = QuantConfig(calibration_images=calib_images, max_miou_drop=max_miou_drop)
+        if not calib.is_dir():
+            raise ConfigError(f"{calib}: calibration folder does not exist")
+        if math.isfinite(max_miou_drop) and evaluation_data(data, calib) is None:
+            raise ConfigError("--int8 gates the mIoU drop on labelled val images: pass --data DATASET (or a dataset as --calib), "
+                              "or --max-miou-drop inf to write the copy ungated")
     check_output_path(output)
     config = ExportConfig(static_size=parse_size(static, "--static") if static else None, hierarchy_threshold=threshold, parity_images=parity_images)
     _, parity = export_checkpoint(checkpoint, output, config, data)
@@ -43,7 +55,7 @@ def export(
         from topics.export.quantize import quantize_model
 
         int8_path = output.with_suffix(".int8.onnx")
-        report["int8"] = quantize_model(output, int8_path, calib, calib_images)
+        report["int8"] = quantize_model(output, int8_path, calib, quant, data)
         typer.echo(f"wrote {int8_path}: {report['int8']['summary']}")
     if json_path:
         atomic_write_text(json_path, json.dumps(report, indent=1))

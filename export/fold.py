@@ -10,7 +10,7 @@ constants precomputed in float64, a_k = B_k·r_k (the transported normal), W_k =
 
 one 1×1 convolution plus elementwise ops: x = e·x' is the ball point of u = e·f, and both scales
 live in constants (R/e, √c·e, e·W, 2L‖a‖/√c), so they add no op. The Euclidean head is one 1×1 convolution with bias.
-The decision (``decode_plan``) adds log σ(z) = Min(z, 0) − Softplus(−|z|) (onnxruntime's Sigmoid
+The decision (``decode_plan``) adds log σ(z) = Min(z, 0) − log(1 + exp(−|z|)) (onnxruntime's Sigmoid
 underflows to 0, so Log(Sigmoid) would give −inf), two 1×1 convolutions with fixed 0/1 weights
 (candidates — on the log-sigmoids, or on the raw logits for the path-sum rule — and node paths),
 the hierarchy count, and the quad-restricted argmax at the input size (``restricted_argmax``,
@@ -107,7 +107,22 @@ def hyperbolic_head(g: GraphBuilder, f: str, offsets: np.ndarray, normals: np.nd
     numerator = g.op("Sub", [y, g.op("Mul", [g.const("pi", _col(k["pi"])), g.op("Add", [cs, one])])])
     denominator = g.op("Mul", [g.op("Sub", [one, cs]), g.const("B", _col(k["B"]))])
     argument = g.op("Div", [g.op("Mul", [numerator, g.const("two_sqrt_c", np.array(2 * sqrt_c, np.float32))]), denominator])
-    return g.op("Mul", [g.op("Asinh", [argument]), g.const("scale", _col(2 * float(logit_scale) * k["a_norm"] / sqrt_c))])
+    return g.op("Mul", [asinh(g, argument), g.const("scale", _col(2 * float(logit_scale) * k["a_norm"] / sqrt_c))])
+
+
+ASINH_LIMIT = 1e18
+"""|x| is clamped here before squaring (float32 x² overflows near 1.8e19): asinh(1e18) ≈ 42.1."""
+
+
+def asinh(g: GraphBuilder, x: str) -> str:
+    """asinh(x) = sign(x) · log(a + √(a² + 1)), a = min(|x|, ASINH_LIMIT), elementwise.
+
+    onnxruntime's Asinh kernel is a scalar loop, about 5× slower than these vectorised ops; the
+    head runs it on every node at every cell, so it grows with the class count.
+    """
+    a = g.op("Min", [g.op("Abs", [x]), g.const("asinh_limit", np.array(ASINH_LIMIT, np.float32))])
+    root = g.op("Sqrt", [g.op("Add", [g.op("Mul", [a, a]), g.const("asinh_one", np.array(1.0, np.float32))])])
+    return g.op("Mul", [g.op("Log", [g.op("Add", [a, root])]), g.op("Sign", [x])])
 
 
 def euclidean_head(g: GraphBuilder, f: str, weight: np.ndarray, bias: np.ndarray) -> str:
@@ -115,10 +130,12 @@ def euclidean_head(g: GraphBuilder, f: str, weight: np.ndarray, bias: np.ndarray
 
 
 def log_sigmoids(g: GraphBuilder, z: str, *, with_negative: bool = True) -> tuple[str, str | None]:
-    """(log σ(z), log σ(−z)) = (Min(z, 0) − s, Min(−z, 0) − s) with s = Softplus(−|z|); the second
-    is None (no nodes) when ``with_negative`` is False."""
+    """(log σ(z), log σ(−z)) = (Min(z, 0) − s, Min(−z, 0) − s) with s = log(1 + exp(−|z|)) (the
+    softplus of −|z|, from vectorised Exp and Log: onnxruntime's Softplus is a scalar loop); the
+    second is None (no nodes) when ``with_negative`` is False."""
     zero = g.const("zero", np.array(0.0, np.float32))
-    soft = g.op("Softplus", [g.op("Neg", [g.op("Abs", [z])])])
+    decay = g.op("Exp", [g.op("Neg", [g.op("Abs", [z])])])
+    soft = g.op("Log", [g.op("Add", [decay, g.const("one", np.array(1.0, np.float32))])])
     positive = g.op("Sub", [g.op("Min", [z, zero]), soft])
     if not with_negative:
         return positive, None

@@ -1,17 +1,24 @@
-"""INT8 copies of exported models: static QDQ quantisation with onnxruntime.
+"""INT8 copies of exported models: static QDQ quantisation with onnxruntime, gated on mIoU.
 
-Activations are QUInt8 and weights QInt8 per channel, calibrated with MinMax on the given images;
-the hyperbolic head and the decision (``head/``, ``hierarchy/`` and ``output/`` nodes) stay FP32,
-since their asinh and log-space sums need the range. The INT8 model keeps the FP32 model's metadata plus a
-``quantization`` record; ``compare_models`` measures its latency and mIoU against FP32.
+By default activations are QUInt8 and weights QInt8 per channel (U8S8, the combination
+onnxruntime's x86 integer GEMMs take), calibrated with MinMax on the given images; the hyperbolic
+head and the decision (``head/``, ``hierarchy/`` and ``output/`` nodes) stay FP32, since their
+asinh and log-space sums need the range. ``QuantConfig`` holds the choices
+``benchmarks/int8_variants.py`` compares. The INT8 copy is written only when its mIoU on labelled
+val images is at most ``max_miou_drop`` pp below the FP32 model's; it keeps the FP32 model's
+metadata plus a ``quantization`` record.
 """
 
 from __future__ import annotations
 
+import json
 import logging
+import math
+import shutil
 import statistics
 import tempfile
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
@@ -22,7 +29,7 @@ from onnxruntime.quantization import CalibrationDataReader, CalibrationMethod, Q
 from onnxruntime.quantization.shape_inference import quant_pre_process
 
 from topics.data.layout import detect_dataset, find_samples
-from topics.errors import ExportError
+from topics.errors import CheckFailedError, ConfigError, ExportError
 from topics.evenly_spaced import evenly_spaced_indices
 from topics.files import atomic_path
 from topics.images import read_image, read_label
@@ -36,10 +43,47 @@ log = logging.getLogger(__name__)
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp"}
 FP32_STAGES = ("head/", "hierarchy/", "output/")
 """Node-name prefixes kept in FP32: everything after the embedding."""
+ACTIVATION_TYPES = {"u8": QuantType.QUInt8, "s8": QuantType.QInt8}
+CALIBRATION_METHODS = {"minmax": CalibrationMethod.MinMax, "percentile": CalibrationMethod.Percentile, "entropy": CalibrationMethod.Entropy}
 
 
-def calibration_images(folder: Path, count: int, size: tuple[int, int]) -> list[np.ndarray]:
-    """Up to ``count`` RGB uint8 images (H, W) = ``size`` from a dataset's train split or a folder."""
+@dataclass(frozen=True)
+class QuantConfig:
+    """How the INT8 copy is made and gated.
+
+    ``reduce_range`` quantises weights to 7 bits, which keeps the AVX2 u8 x s8 multiply-add (no VNNI)
+    from saturating; ``max_miou_drop`` (pp) is the gate, ``math.inf`` writes the copy ungated.
+    """
+
+    activations: str = "u8"
+    per_channel: bool = True
+    reduce_range: bool = False
+    calibration: str = "minmax"
+    calibration_images: int = 32
+    max_miou_drop: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.activations not in ACTIVATION_TYPES:
+            raise ConfigError(f"INT8 activations must be one of {sorted(ACTIVATION_TYPES)}, got {self.activations!r}")
+        if self.calibration not in CALIBRATION_METHODS:
+            raise ConfigError(f"INT8 calibration must be one of {sorted(CALIBRATION_METHODS)}, got {self.calibration!r}")
+        if self.calibration_images < 1:
+            raise ConfigError(f"--calib-images must be at least 1, got {self.calibration_images}")
+        if not self.max_miou_drop >= 0:
+            raise ConfigError(f"--max-miou-drop must be >= 0 pp (inf: no gate), got {self.max_miou_drop}")
+
+    def record(self, images: int) -> dict:
+        """The ``quantization`` metadata record of a copy made with this config."""
+        return {"format": "QDQ", "activations": ACTIVATION_TYPES[self.activations].name,
+                "weights": "QInt8 " + ("per channel" if self.per_channel else "per tensor") + (", 7-bit range" if self.reduce_range else ""),
+                "calibration": CALIBRATION_METHODS[self.calibration].name, "calibration_images": images,
+                "fp32_nodes": "head/, hierarchy/, output/ (hyperbolic head and decision)"}
+
+
+def calibration_images(folder: Path, count: int, size: tuple[int, int] | None) -> list[np.ndarray]:
+    """Up to ``count`` RGB uint8 images from a dataset's train split or a folder, resized to (H, W) =
+    ``size`` or, if None, to the first image's size (a dynamic model is calibrated and scored at the
+    data's own resolution)."""
     if not folder.is_dir():
         raise ExportError(f"{folder}: calibration folder does not exist")
     kind = detect_dataset(folder)
@@ -49,8 +93,9 @@ def calibration_images(folder: Path, count: int, size: tuple[int, int]) -> list[
         paths = sorted(p for p in folder.rglob("*") if p.suffix.lower() in IMAGE_SUFFIXES)
     if not paths:
         raise ExportError(f"{folder}: no calibration images (.png, .jpg) found")
-    return [cv2.resize(read_image(paths[i]), (size[1], size[0]), interpolation=cv2.INTER_LINEAR)
-            for i in evenly_spaced_indices(len(paths), count)]
+    images = [read_image(paths[i]) for i in evenly_spaced_indices(len(paths), count)]
+    height, width = size or images[0].shape[:2]
+    return [cv2.resize(image, (width, height), interpolation=cv2.INTER_LINEAR) for image in images]
 
 
 class _Reader(CalibrationDataReader):
@@ -61,13 +106,30 @@ class _Reader(CalibrationDataReader):
         return next(self._items, None)
 
 
-def quantize_model(fp32: Path, out: Path, calib: Path, count: int = 32) -> dict:
-    """Write the INT8 copy of ``fp32`` to ``out`` (atomically) and return the comparison report."""
+def evaluation_data(data: Path | None, calib: Path) -> Path | None:
+    """The labelled dataset the mIoU gate scores on: ``data``, else ``calib`` if it is a dataset."""
+    for folder in (data, calib):
+        if folder is not None and folder.is_dir() and detect_dataset(folder):
+            return folder
+    return None
+
+
+def quantize_model(fp32: Path, out: Path, calib: Path, config: QuantConfig = QuantConfig(), data: Path | None = None) -> dict:
+    """Write the INT8 copy of ``fp32`` to ``out`` (atomically) and return the comparison report.
+
+    mIoU is scored on the val split of ``data`` (or of ``calib`` when it is a dataset);
+    ``CheckFailedError`` when the drop exceeds ``config.max_miou_drop`` (nothing is written).
+    """
+    scored = evaluation_data(data, calib)
+    if scored is None and math.isfinite(config.max_miou_drop):
+        raise ExportError("--int8 gates the mIoU drop on labelled val images: pass --data DATASET (or a dataset as --calib), "
+                          "or --max-miou-drop inf to write the copy ungated")
     model = onnx.load(str(fp32))
     metadata = ModelMetadata.from_props({p.key: p.value for p in model.metadata_props}, str(fp32))
-    size = tuple(metadata.preprocessing.get("static_size") or (256, 512))
-    images = calibration_images(calib, count, size)
+    static = metadata.preprocessing.get("static_size")
+    images = calibration_images(calib, config.calibration_images, tuple(static) if static else None)
     excluded = [n.name for n in model.graph.node if n.name.startswith(FP32_STAGES)]
+    record = config.record(len(images))
     with tempfile.TemporaryDirectory() as tmp:
         prepared = Path(tmp) / "prepared.onnx"
         try:
@@ -80,23 +142,25 @@ def quantize_model(fp32: Path, out: Path, calib: Path, count: int = 32) -> dict:
             # an all-zero weight channel (a dead filter) makes onnxruntime divide 0 by a 0 scale for
             # its zero point; the value is unused for symmetric weights and the model is unaffected
             warnings.filterwarnings("ignore", category=RuntimeWarning, module="onnxruntime.quantization")
-            quantize_static(str(prepared), str(quantized), _Reader(images), quant_format=QuantFormat.QDQ, per_channel=True,
-                            activation_type=QuantType.QUInt8, weight_type=QuantType.QInt8, nodes_to_exclude=excluded,
-                            calibrate_method=CalibrationMethod.MinMax)
+            quantize_static(str(prepared), str(quantized), _Reader(images), quant_format=QuantFormat.QDQ,
+                            per_channel=config.per_channel, reduce_range=config.reduce_range,
+                            activation_type=ACTIVATION_TYPES[config.activations], weight_type=QuantType.QInt8,
+                            nodes_to_exclude=excluded, calibrate_method=CALIBRATION_METHODS[config.calibration])
         int8 = onnx.load(str(quantized))
-    record = {"format": "QDQ", "activations": "QUInt8", "weights": "QInt8 per channel", "calibration": "MinMax",
-              "calibration_images": len(images), "fp32_nodes": "head/, hierarchy/, output/ (hyperbolic head and decision)"}
-    _copy_metadata(model, int8, record)
-    with atomic_path(out) as tmp_path:
-        onnx.save_model(int8, str(tmp_path), save_as_external_data=False)
-    report = compare_models(fp32, out, calib if detect_dataset(calib) else None, images[0], metadata)
-    report["quantization"] = record
+        _copy_metadata(model, int8, record)
+        onnx.save_model(int8, str(quantized), save_as_external_data=False)
+        report = compare_models(fp32, quantized, scored, images[0], metadata)
+        report["quantization"] = record
+        report["max_miou_drop_pp"] = config.max_miou_drop
+        if "miou_drop_pp" in report and report["miou_drop_pp"] > config.max_miou_drop:
+            raise CheckFailedError(f"INT8 gate failed: mIoU {report['miou']['fp32']:.2f} -> {report['miou']['int8']:.2f} % on {scored} val "
+                                   f"({report['miou_drop_pp']:.2f} pp drop, allowed {config.max_miou_drop:g} pp); {out} was not written")
+        with atomic_path(out) as tmp_path:
+            shutil.copyfile(quantized, tmp_path)
     return report
 
 
 def _copy_metadata(source: onnx.ModelProto, target: onnx.ModelProto, quantization: dict) -> None:
-    import json
-
     del target.metadata_props[:]
     for prop in source.metadata_props:
         entry = target.metadata_props.add()
@@ -133,5 +197,6 @@ def compare_models(fp32: Path, int8: Path, data: Path | None, image: np.ndarray,
         miou = {name: model_miou(s, metadata, data, size) for name, s in sessions.items()}
         report.update({"miou": miou, "miou_drop_pp": miou["fp32"] - miou["int8"]})
     drop = f", mIoU {report['miou']['fp32']:.2f} -> {report['miou']['int8']:.2f} %" if "miou" in report else ""
-    report["summary"] = f"INT8 {report['speedup']:.2f}x faster ({latency['fp32']:.1f} -> {latency['int8']:.1f} ms){drop}"
+    pace = f"{report['speedup']:.2f}x faster" if report["speedup"] >= 1 else f"{1 / report['speedup']:.2f}x slower than FP32 on this CPU"
+    report["summary"] = f"INT8 {pace} ({latency['fp32']:.1f} -> {latency['int8']:.1f} ms){drop}"
     return report

@@ -238,6 +238,13 @@ def export_int8_without_calib(e):
     return [str(e.run / "step0.pt"), "-o", str(e.tmp / "m.onnx"), "--int8"], [e.tmp / "m.onnx"]
 
 
+def export_int8_gate_without_labels(e):
+    folder = e.tmp / "street"
+    folder.mkdir()
+    cv2.imwrite(str(folder / "a.png"), np.zeros((32, 64, 3), np.uint8))
+    return [str(e.run / "step0.pt"), "-o", str(e.tmp / "m.onnx"), "--int8", "--calib", str(folder)], [e.tmp / "m.onnx"]
+
+
 def export_not_onnx_suffix(e):
     return [str(e.run / "step0.pt"), "-o", str(e.tmp / "m.bin")], [e.tmp / "m.bin"]
 
@@ -324,6 +331,7 @@ CASES: dict[str, tuple[object, Callable, str]] = {
     "eval: text file as checkpoint": (eval_app, checkpoint_text, "notes.pt: not a readable checkpoint"),
     "export: missing output folder": (export_app, export_missing_dir, "output directory does not exist"),
     "export: --int8 without --calib": (export_app, export_int8_without_calib, "--int8 needs calibration images"),
+    "export: --int8 gate without labelled images": (export_app, export_int8_gate_without_labels, "or --max-miou-drop inf"),
     "export: output not .onnx": (export_app, export_not_onnx_suffix, "must end in .onnx"),
     "export: unwritable folder": (export_app, export_unwritable_dir, "not writable"),
     "export: pickle carrying code": (export_app, export_checkpoint_pickle, "refused to load"),

@@ -14,9 +14,9 @@ from topics.export.exporter import ExportConfig, export_checkpoint
 from topics.onnx_metadata import ModelMetadata
 
 ALLOWED_OPS = {
-    "Abs", "Add", "ArgMax", "Asinh", "Cast", "Concat", "Conv", "Div", "Exp", "Expand", "Floor", "Gather", "GatherElements",
-    "GreaterOrEqual", "Max", "Min", "Mul", "Neg", "Range", "ReduceL2", "ReduceMax", "ReduceMean", "ReduceSum", "Relu",
-    "Pad", "Reshape", "Resize", "Shape", "Sigmoid", "Slice", "Softplus", "Sqrt", "Squeeze", "Sub", "Tanh", "TopK", "Transpose", "Unsqueeze",
+    "Abs", "Add", "ArgMax", "Cast", "Concat", "Conv", "Div", "Exp", "Expand", "Floor", "Gather", "GatherElements",
+    "GreaterOrEqual", "Log", "Max", "Min", "Mul", "Neg", "Range", "ReduceL2", "ReduceMax", "ReduceMean", "ReduceSum", "Relu",
+    "Pad", "Reshape", "Resize", "Shape", "Sigmoid", "Sign", "Slice", "Sqrt", "Squeeze", "Sub", "Tanh", "TopK", "Transpose", "Unsqueeze",
 }
 
 
@@ -107,6 +107,36 @@ def test_int8_copy_keeps_the_head_in_fp32_and_reports_against_fp32(tiny_run, tin
     meta = ModelMetadata.from_props({p.key: p.value for p in int8.metadata_props})
     assert meta.quantization["activations"] == "QUInt8"
     assert "INT8" in stdout and "mIoU" in stdout
+
+
+@pytest.mark.slow
+def test_int8_copy_failing_the_miou_gate_is_not_written(tiny_onnx, tiny_synthetic, tmp_path, monkeypatch):
+    from topics.export import quantize
+
+    measured = {}
+
+    def lossy(fp32, int8, data, image, metadata):
+        measured["data"] = data
+        return {"latency_ms": {"fp32": 1.0, "int8": 1.0}, "speedup": 1.0, "miou": {"fp32": 40.0, "int8": 38.5}, "miou_drop_pp": 1.5}
+
+    monkeypatch.setattr(quantize, "compare_models", lossy)
+    out = tmp_path / "m.int8.onnx"
+    with pytest.raises(CheckFailedError, match=r"1.50 pp drop, allowed 1 pp"):
+        quantize.quantize_model(tiny_onnx, out, tiny_synthetic, quantize.QuantConfig(calibration_images=2))
+    assert measured["data"] == tiny_synthetic and list(tmp_path.iterdir()) == []
+    report = quantize.quantize_model(tiny_onnx, out, tiny_synthetic, quantize.QuantConfig(calibration_images=2, max_miou_drop=2.0))
+    assert out.is_file() and report["max_miou_drop_pp"] == 2.0
+
+
+def test_quant_config_records_its_choices():
+    from topics.errors import ConfigError
+    from topics.export.quantize import QuantConfig
+
+    record = QuantConfig(activations="s8", per_channel=False, reduce_range=True).record(4)
+    assert (record["activations"], record["weights"], record["calibration_images"]) == ("QInt8", "QInt8 per tensor, 7-bit range", 4)
+    for bad in ({"activations": "u4"}, {"calibration": "mse"}, {"max_miou_drop": -1.0}, {"calibration_images": 0}):
+        with pytest.raises(ConfigError):
+            QuantConfig(**bad)
 
 
 @pytest.mark.slow

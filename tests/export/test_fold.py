@@ -9,7 +9,7 @@ import pytest
 import torch
 from onnx import TensorProto, helper
 
-from topics.export.fold import GraphBuilder, euclidean_head, hyperbolic_head, restricted_argmax
+from topics.export.fold import GraphBuilder, asinh, euclidean_head, hyperbolic_head, log_sigmoids, restricted_argmax
 from topics.trainer.decision import quad_restricted_max
 from topics.trainer.heads import HyperbolicHead
 
@@ -57,6 +57,30 @@ def test_folded_head_is_finite_for_zero_and_huge_features():
     features[0, :, 1, 1] = 1e18
     out = run_head(lambda g, x: hyperbolic_head(g, x, offsets, normals, 2.0, 1.0), features)
     assert np.isfinite(out).all()
+
+
+def elementwise_values() -> np.ndarray:
+    """float32 values from 0 and ±1e-30 to ±3e38 (the float32 limit), both signs, on a (1, 1, 1, n) map."""
+    magnitudes = np.concatenate([[0.0, 1e-30, 1e-8], np.geomspace(1e-4, 3e38, 400)])
+    return np.concatenate([magnitudes, -magnitudes]).astype(np.float32).reshape(1, 1, 1, -1)
+
+
+def test_asinh_from_vectorised_ops_matches_float64_over_the_float32_range():
+    x = elementwise_values()
+    got = run_head(lambda g, v: asinh(g, v), x).astype(np.float64)
+    want = np.arcsinh(np.minimum(np.abs(x.astype(np.float64)), 1e18)) * np.sign(x)  # the clamp at 1e18 is documented
+    assert np.all(np.isfinite(got))
+    np.testing.assert_allclose(got, want, rtol=2e-6, atol=2e-7)
+    assert got[0, 0, 0, 1] == 0.0 and np.abs(got[0, 0, 0, 3:403] + got[0, 0, 0, 406:]).max() == 0  # odd, exactly
+
+
+def test_log_sigmoids_match_float64_without_underflow():
+    z = elementwise_values()
+    positive = run_head(lambda g, v: log_sigmoids(g, v)[0], z).astype(np.float64)
+    negative = run_head(lambda g, v: log_sigmoids(g, v)[1], z).astype(np.float64)
+    z64 = z.astype(np.float64)
+    np.testing.assert_allclose(positive, -np.logaddexp(0, -z64), rtol=1e-6, atol=1e-7)
+    np.testing.assert_allclose(negative, -np.logaddexp(0, z64), rtol=1e-6, atol=1e-7)
 
 
 def test_euclidean_head_is_a_biased_1x1_convolution():

@@ -6,7 +6,9 @@ hashes unchanged; a deliberate change of the exported graph or metadata updates 
 commit, saying why. History: df4cd8d's exports, then the metadata's ``config.model`` gained
 ``size`` (``--model-size``; "base" for checkpoints from before), the graph unchanged; then the
 decision became the quad-restricted argmax (Resize + ArgMax over every candidate replaced by 7
-candidates per quad, issue 12), the body and head unchanged.
+candidates per quad, issue 12), the body and head unchanged; then Asinh (head) and Softplus
+(log-sigmoids) became vectorised Abs/Min/Mul/Add/Sqrt/Log/Sign and Exp/Add/Log (onnxruntime runs
+both as scalar loops; issue 12), the body unchanged.
 """
 
 import hashlib
@@ -18,10 +20,10 @@ from topics.export.exporter import ExportConfig, export_checkpoint
 
 GOLDEN = Path(__file__).parents[1] / "fixtures" / "golden"
 EXPECTED = {
-    ("topics-14-1-step1.pt", None): "780951f18afc1748bc0035198aba6ab2887c8f5704e3332a52bbcf057f44e1b2",
-    ("topics-14-1-step1.pt", (48, 80)): "3529714320d9895cc6dde7328fd4b1360b9c6b72628cf23ff116d4823fe6fdf6",
-    ("finetune-14-1-step1.pt", None): "7feafcf47bd7bb53182b6229682b6bef00d467f60d7eaffda20649ab171627e0",
-    ("finetune-14-1-step1.pt", (48, 80)): "16abb5e9aa4abfe6876385f5c4b03bdb1b7842a7931f5c7b2f6868ed46d3c56d",
+    ("topics-14-1-step1.pt", None): "0144fe4cb1cd1a272f4a7029a2de57cf9d2bafb973eeb070c7b2099bdec0b0c4",
+    ("topics-14-1-step1.pt", (48, 80)): "50210d41bc009df91c6cec952d84ff624aac52446eae296d43346d2bfe5cf042",
+    ("finetune-14-1-step1.pt", None): "7fe1f716337460a6ea0bbe8acf508230c3eb918c56809abf0004cb8f90a103e7",
+    ("finetune-14-1-step1.pt", (48, 80)): "7e59e71fdb9b184d149577804766e2bc8e8aee4b79dcc29e268f71fe5f600eb2",
 }
 
 
