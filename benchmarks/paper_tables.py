@@ -67,11 +67,13 @@ FULL = Mode(train=300, val=100, epochs_base=24, epochs_incremental=6, seeds=(0, 
 """The benchmark scale: half-resolution scenes (128x256) and quarter crops, as the demo's 256x512 scenes
 and 128x256 crops scaled down 2x, so the whole run fits two hours on 2 cores (benchmarks/results/
 learning_curves.md shows what the base step gives at 20 to 160 epochs at this scale)."""
-MAPILLARY = dataclasses.replace(FULL, protocols=MAPILLARY_PROTOCOLS, ablations=False, dataset="mapillary")
+MAPILLARY = dataclasses.replace(FULL, seeds=(0, 1), protocols=MAPILLARY_PROTOCOLS, ablations=False, dataset="mapillary")
 QUICK_MAPILLARY = dataclasses.replace(QUICK, train=120, protocols=MAPILLARY_PROTOCOLS, ablations=False, dataset="mapillary")
 """``--dataset mapillary``: the same schedule on synthetic Mapillary scenes (all 111 classes, the
 146-node tree), every method and both bounds on 39-21h and 51-30, no ablations (120 training images
-in the quick version, the fewest that hold every class of both protocols)."""
+in the quick version, the fewest that hold every class of both protocols). Two seeds, so that it fits
+a session with room to spare: a seed is 18 runs, about 45 min with --jobs 2 (51-30's runs take twice
+39-21h's); ``--seeds 3`` adds a third to the same folder's runs."""
 
 
 @dataclass(frozen=True)
@@ -425,10 +427,11 @@ def main() -> None:
     mode = dataclasses.replace(mode, **overrides)
     args.out.mkdir(parents=True, exist_ok=True)
     stamp = args.out / "mode.json"
-    described = json.dumps(vars(mode), default=list, sort_keys=True)
-    if stamp.is_file() and stamp.read_text() != described:
+    without_seeds = lambda values: {k: v for k, v in values.items() if k != "seeds"}  # noqa: E731 (more seeds only add runs)
+    described = without_seeds(json.loads(json.dumps(vars(mode), default=list)))
+    if stamp.is_file() and without_seeds(json.loads(stamp.read_text())) != described:
         raise SystemExit(f"error: {args.out} holds runs of another mode ({stamp.read_text()}); use another --out")
-    stamp.write_text(described)
+    stamp.write_text(json.dumps(described, sort_keys=True))
     log = lambda text: print(f"[{time.strftime('%H:%M:%S')}] {text}", flush=True)  # noqa: E731
     data = args.data or args.out / "data"
     if not args.data and not (data / "synthetic.json").is_file():

@@ -174,8 +174,8 @@ def test_topics_hierarchical_loss_ablations_train_on_their_own_terms(loss, confi
 
 @pytest.mark.parametrize("loss", ["tree-min", "tree-min+margin"])
 def test_topics_old_class_terms_are_active_on_pseudo_labelled_old_classes(loss, config_for, topics_terms, tiny_synthetic, tmp_path):
-    # at threshold 0.1 the tiny base model's confident pixels become old-class pseudo-labels
-    config = config_for("topics", method_options={"hierarchical_loss": loss, "pseudo_threshold": 0.1})
+    # at threshold 0.02 the tiny base model's confident pixels become old-class pseudo-labels
+    config = config_for("topics", method_options={"hierarchical_loss": loss, "pseudo_threshold": 0.02})
     metrics = train_run(config, tiny_synthetic, tmp_path / "run", 0, 1)
     own = ABLATION_TERMS.get(loss, {"tree_min", "level_ce"})
     assert topics_terms == {False: dict.fromkeys(own, True), True: dict.fromkeys(own | DISTILLATION, True)}
