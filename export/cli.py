@@ -35,17 +35,13 @@ def export(
 
     if int8 and calib is None:
         raise ConfigError("--int8 needs calibration images: pass --calib DIR")
-    if int8:
-        import math
-
+    if int8:  # checked before the minutes of export
         from topics.export.quantize import QuantConfig, evaluation_data
 
         quant = QuantConfig(calibration_images=calib_images, max_miou_drop=max_miou_drop)
         if not calib.is_dir():
             raise ConfigError(f"{calib}: calibration folder does not exist")
-        if math.isfinite(max_miou_drop) and evaluation_data(data, calib) is None:
-            raise ConfigError("--int8 gates the mIoU drop on labelled val images: pass --data DATASET (or a dataset as --calib), "
-                              "or --max-miou-drop inf to write the copy ungated")
+        evaluation_data(data, calib, quant)
     check_output_path(output)
     config = ExportConfig(static_size=parse_size(static, "--static") if static else None, hierarchy_threshold=threshold, parity_images=parity_images)
     _, parity = export_checkpoint(checkpoint, output, config, data)

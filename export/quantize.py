@@ -106,11 +106,15 @@ class _Reader(CalibrationDataReader):
         return next(self._items, None)
 
 
-def evaluation_data(data: Path | None, calib: Path) -> Path | None:
-    """The labelled dataset the mIoU gate scores on: ``data``, else ``calib`` if it is a dataset."""
+def evaluation_data(data: Path | None, calib: Path, config: QuantConfig) -> Path | None:
+    """The labelled dataset the mIoU gate scores on: ``data``, else ``calib`` if it is a dataset;
+    ``ConfigError`` when there is none and the gate is on."""
     for folder in (data, calib):
         if folder is not None and folder.is_dir() and detect_dataset(folder):
             return folder
+    if math.isfinite(config.max_miou_drop):
+        raise ConfigError("--int8 gates the mIoU drop on labelled val images: pass --data DATASET (or a dataset as --calib), "
+                          "or --max-miou-drop inf to write the copy ungated")
     return None
 
 
@@ -120,10 +124,7 @@ def quantize_model(fp32: Path, out: Path, calib: Path, config: QuantConfig = Qua
     mIoU is scored on the val split of ``data`` (or of ``calib`` when it is a dataset);
     ``CheckFailedError`` when the drop exceeds ``config.max_miou_drop`` (nothing is written).
     """
-    scored = evaluation_data(data, calib)
-    if scored is None and math.isfinite(config.max_miou_drop):
-        raise ExportError("--int8 gates the mIoU drop on labelled val images: pass --data DATASET (or a dataset as --calib), "
-                          "or --max-miou-drop inf to write the copy ungated")
+    scored = evaluation_data(data, calib, config)
     model = onnx.load(str(fp32))
     metadata = ModelMetadata.from_props({p.key: p.value for p in model.metadata_props}, str(fp32))
     static = metadata.preprocessing.get("static_size")
