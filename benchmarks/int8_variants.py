@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import dataclasses
 import json
 import math
 import statistics
@@ -72,7 +73,7 @@ def main() -> None:
     rows: dict[str, dict] = {"fp32": {}}
     for index, (name, config) in enumerate(VARIANTS.items()):
         path = args.out / f"int8_{index}.onnx"
-        report = quantize_model(fp32, path, args.data, QuantConfig(**{**config.__dict__, "max_miou_drop": math.inf}), args.data)
+        report = quantize_model(fp32, path, args.data, dataclasses.replace(config, max_miou_drop=math.inf), args.data)
         paths[name] = path
         rows[name] = {"quantization": report["quantization"], "miou": report["miou"]["int8"], "miou_drop_pp": report["miou_drop_pp"]}
         rows["fp32"]["miou"] = report["miou"]["fp32"]

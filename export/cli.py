@@ -39,8 +39,6 @@ def export(
         from topics.export.quantize import QuantConfig, evaluation_data
 
         quant = QuantConfig(calibration_images=calib_images, max_miou_drop=max_miou_drop)
-        if not calib.is_dir():
-            raise ConfigError(f"{calib}: calibration folder does not exist")
         evaluation_data(data, calib, quant)
     check_output_path(output)
     config = ExportConfig(static_size=parse_size(static, "--static") if static else None, hierarchy_threshold=threshold, parity_images=parity_images)

@@ -117,7 +117,7 @@ ASINH_LIMIT = 1e18
 def asinh(g: GraphBuilder, x: str) -> str:
     """asinh(x) = sign(x) · log(a + √(a² + 1)), a = min(|x|, ASINH_LIMIT), elementwise.
 
-    onnxruntime's Asinh kernel is a scalar loop, about 5× slower than these vectorised ops; the
+    onnxruntime's Asinh kernel is a scalar loop, about 4.5× slower than these vectorised ops; the
     head runs it on every node at every cell, so it grows with the class count.
     """
     a = g.op("Min", [g.op("Abs", [x]), g.const("asinh_limit", np.array(ASINH_LIMIT, np.float32))])

@@ -14,7 +14,6 @@ from __future__ import annotations
 import json
 import logging
 import math
-import shutil
 import statistics
 import tempfile
 import warnings
@@ -108,7 +107,9 @@ class _Reader(CalibrationDataReader):
 
 def evaluation_data(data: Path | None, calib: Path, config: QuantConfig) -> Path | None:
     """The labelled dataset the mIoU gate scores on: ``data``, else ``calib`` if it is a dataset;
-    ``ConfigError`` when there is none and the gate is on."""
+    ``ConfigError`` when ``calib`` is missing, or when there is none and the gate is on."""
+    if not calib.is_dir():
+        raise ConfigError(f"{calib}: calibration folder does not exist")
     for folder in (data, calib):
         if folder is not None and folder.is_dir() and detect_dataset(folder):
             return folder
@@ -148,16 +149,15 @@ def quantize_model(fp32: Path, out: Path, calib: Path, config: QuantConfig = Qua
                             activation_type=ACTIVATION_TYPES[config.activations], weight_type=QuantType.QInt8,
                             nodes_to_exclude=excluded, calibrate_method=CALIBRATION_METHODS[config.calibration])
         int8 = onnx.load(str(quantized))
-        _copy_metadata(model, int8, record)
-        onnx.save_model(int8, str(quantized), save_as_external_data=False)
-        report = compare_models(fp32, quantized, scored, images[0], metadata)
+    _copy_metadata(model, int8, record)
+    with atomic_path(out) as tmp_path:  # scored in place; a failed gate removes the temporary file
+        onnx.save_model(int8, str(tmp_path), save_as_external_data=False)
+        report = compare_models(fp32, tmp_path, scored, images[0], metadata)
         report["quantization"] = record
         report["max_miou_drop_pp"] = config.max_miou_drop
         if "miou_drop_pp" in report and report["miou_drop_pp"] > config.max_miou_drop:
             raise CheckFailedError(f"INT8 gate failed: mIoU {report['miou']['fp32']:.2f} -> {report['miou']['int8']:.2f} % on {scored} val "
                                    f"({report['miou_drop_pp']:.2f} pp drop, allowed {config.max_miou_drop:g} pp); {out} was not written")
-        with atomic_path(out) as tmp_path:
-            shutil.copyfile(quantized, tmp_path)
     return report
 
 
