@@ -99,7 +99,7 @@ sys.exit(run_app(app, sys.argv[1:]))
 @pytest.mark.slow
 def test_kill_during_export_leaves_no_onnx_and_a_rerun_writes_it(tiny_run, tmp_path):
     out = tmp_path / "m.onnx"
-    args = [str(tiny_run / "step0.pt"), "-o", str(out), "--parity-images", "1"]
+    args = [str(tiny_run / "step0.pt"), "-o", str(out), "--parity-images", "1", "--static", "64x128"]  # static: 4x faster to trace
     result = python(killed_while_writing("onnx", "save_model") + EXPORT, *args)
     assert result.returncode == -signal.SIGKILL
     assert not out.exists()

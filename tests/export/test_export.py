@@ -71,7 +71,8 @@ def test_node_names_carry_stages_and_no_local_paths(tiny_onnx):
 @pytest.mark.slow
 def test_exporting_twice_gives_identical_bytes(tiny_run, tmp_path):
     for name in ("a", "b"):
-        export_checkpoint(tiny_run / "step0.pt", tmp_path / f"{name}.onnx", ExportConfig(parity_images=1))
+        # static: the committed golden hashes pin the dynamic graph across runs; this pins one process
+        export_checkpoint(tiny_run / "step0.pt", tmp_path / f"{name}.onnx", ExportConfig(parity_images=1, static_size=(64, 128)))
     assert (tmp_path / "a.onnx").read_bytes() == (tmp_path / "b.onnx").read_bytes()
 
 
@@ -98,7 +99,7 @@ def test_opencv_dnn_agrees_with_onnxruntime_on_the_static_export(tiny_run, tiny_
 def test_int8_copy_keeps_the_head_in_fp32_and_reports_against_fp32(tiny_run, tiny_synthetic, tmp_path, run_cli):
     out = tmp_path / "m.onnx"
     code, stdout, err = run_cli(app, [str(tiny_run / "step1.pt"), "-o", str(out), "--int8", "--calib", str(tiny_synthetic),
-                             "--calib-images", "4", "--parity-images", "1", "--data", str(tiny_synthetic)])
+                             "--calib-images", "4", "--parity-images", "1", "--data", str(tiny_synthetic), "--static", "64x128"])
     assert code == 0, err
     int8 = onnx.load(str(out.with_suffix(".int8.onnx")))
     ops = [n.op_type for n in int8.graph.node]
@@ -142,7 +143,7 @@ def test_quant_config_records_its_choices():
 @pytest.mark.slow
 def test_failing_parity_gate_leaves_no_file(tiny_run, tmp_path):
     with pytest.raises(CheckFailedError, match="parity gate failed"):
-        export_checkpoint(tiny_run / "step0.pt", tmp_path / "m.onnx", ExportConfig(parity_images=1, max_logprob_diff=0.0))
+        export_checkpoint(tiny_run / "step0.pt", tmp_path / "m.onnx", ExportConfig(parity_images=1, max_logprob_diff=0.0, static_size=(64, 128)))
     assert list(tmp_path.iterdir()) == []
 
 
@@ -193,7 +194,8 @@ def test_path_sum_export_passes_parity_and_decides_as_the_trainer(tiny_synthetic
     from topics.trainer.step_loop import train_run
 
     train_run(tiny_config(method_options={"decision": "path-sum"}), tiny_synthetic, tmp_path / "run", 0, 0)
-    proto, report = export_checkpoint(tmp_path / "run" / "step0.pt", tmp_path / "m.onnx", ExportConfig(parity_images=2), tiny_synthetic)
+    proto, report = export_checkpoint(tmp_path / "run" / "step0.pt", tmp_path / "m.onnx",
+                                      ExportConfig(parity_images=2, static_size=(64, 128)), tiny_synthetic)
     assert report.label_agreement >= 0.999 and report.max_logprob_diff <= 1e-3
     assert {n.op_type for n in proto.graph.node} <= ALLOWED_OPS
     meta = ModelMetadata.from_props(session(tmp_path / "m.onnx").get_modelmeta().custom_metadata_map)
