@@ -26,6 +26,7 @@ from topics.export.exporter import ExportConfig, export_checkpoint
 from topics.export.quantize import QuantConfig, quantize_model
 from topics.export.reference import ReferencePipeline
 from topics.onnx_session import cpu_session
+from topics.runtime.bench import environment
 from topics.runtime.evaluate import evaluate_model
 from topics.timing import interleaved_times
 from topics.trainer.checkpoint import Checkpoint
@@ -95,10 +96,11 @@ def main() -> None:
     table = "\n".join(lines)
     print(table)
     if args.report:
+        env = environment()
         text = (f"TOPICS 14-1 on the demo data, {args.epochs_base} + {args.epochs_incremental} epochs, seed {args.seed}; latency: "
-                f"onnxruntime, {args.threads} threads, 256×512, median of {args.rounds} interleaved rounds of {args.runs} runs; "
+                f"onnxruntime {env['onnxruntime']} on {env['cpu']}, {args.threads} threads, 256×512, median of {args.rounds} interleaved rounds of {args.runs} runs; "
                 f"mIoU: all classes after the last step on val (100 images), FP32 and INT8 exports through the runtime.\n\n{table}\n")
-        write_report(args.report, "Model-size presets", text, {"presets": rows, "rounds": times})
+        write_report(args.report, "Model-size presets", text, {"presets": rows, "rounds": times, "environment": env})
 
 
 if __name__ == "__main__":
