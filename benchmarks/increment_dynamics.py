@@ -166,7 +166,7 @@ def truck_pseudo_labels(folder: Path, data: Path) -> dict[str, float]:
     return out
 
 
-def table(results: dict, seeds: list[int]) -> str:
+def table(results: dict) -> str:
     lines = ["| variant | step | " + " | ".join(CLASSES) + " | base | all | grad norm |", "|---|---|" + "---|" * (len(CLASSES) + 3)]
     for name, per_seed in results.items():
         for step in map(str, range(1, 6)):
@@ -202,7 +202,7 @@ def main() -> None:
             "IoU and mIoU (%) on **holdout** (20 % of the training images), mean ± std over seeds; grad norm: before clipping, "
             "mean over the step's last epoch.", "", "| variant | |", "|---|---|"]
     text += [f"| {name} | {VARIANTS[name][0]} |" for name in args.variants]
-    text += ["", table(results, args.seeds)]
+    text += ["", table(results)]
     if groups:
         names = sorted({g for values in groups.values() for g in values} - {"total"})
         text += ["", "Gradient norm per parameter group at the first iteration of step 1 (before clipping):", "",
