@@ -8,6 +8,9 @@ for reference only, on val. Runs resume; rerunning the command trains only what 
 
     .venv/bin/python benchmarks/topics_options.py --data runs/demo/data --out runs/options \\
         --epochs-base 20 --epochs-incremental 8 --seeds 0 1 --jobs 2
+
+The decision scores and internal-node IoU of a finished run are kept in its folder
+(``decisions.json``, ``internal_node_iou.json``), so a ``--report-only`` call reads them.
 """
 
 from __future__ import annotations
@@ -44,6 +47,8 @@ VARIANTS: dict[str, tuple[str, list[str], dict, bool]] = {
                   {"method_options": {"internal_node_weight": 0.0}}, False),
     "internal0_ce_all_pixels": ("leaves-only tree-min and per-level CE over all pixels (the two best changes together)", [],
                                {"method_options": {"internal_node_weight": 0.0, "level_ce_normalisation": "all-pixels"}}, False),
+    "internal0_ce_logits": ("leaves-only tree-min and per-level CE on the descendant-max logits (HSSN)", [],
+                           {"method_options": {"internal_node_weight": 0.0, "level_ce_input": "logits"}}, False),
     "stride1": ("loss stride 1 (full label resolution)", [], {"schedule": {"loss_stride": 1}}, False),
     "flat_bce": ("hyperbolic head, flat BCE over the leaves (no taxonomy)", [], {"method_options": {"hierarchical_loss": "flat-bce"}}, False),
     "pl_product": ("14-1 all steps, pseudo-labels by path product > 0.5", [], {"method_options": {"pseudo_label_rule": "path-product"}}, True),
@@ -54,11 +59,17 @@ VARIANTS: dict[str, tuple[str, list[str], dict, bool]] = {
                              {"method_options": {"internal_node_weight": 0.25, "pseudo_label_rule": "path-sum"}}, True),
     "inc_internal0": ("14-1 all steps, tree-min terms of leaves only, pseudo-labels by path product", [],
                       {"method_options": {"internal_node_weight": 0.0}}, True),
+    "inc_internal0_ce_logits": ("14-1 all steps, leaves-only tree-min, per-level CE on logits, pseudo-labels by path product", [],
+                                {"method_options": {"internal_node_weight": 0.0, "level_ce_input": "logits"}}, True),
+    "inc_internal0_ce_logits_base": ("14-1 all steps from the internal0_ce_logits base step, sigmoid per-level CE from step 1 on", [],
+                                     {"method_options": {"internal_node_weight": 0.0}}, True),
+    "mib": ("14-1 all steps, MiB (flat softmax, its own base step): reference point", ["--method", "mib"], {}, True),
     "inc_internal0_sum": ("14-1 all steps, tree-min terms of leaves only, pseudo-labels by σ(path sum)", [],
                           {"method_options": {"internal_node_weight": 0.0, "pseudo_label_rule": "path-sum"}}, True),
 }
 BASE_FROM = {"pl_product": "default", "pl_sum": "default", "inc_internal0.25": "internal0.25", "inc_internal0.25_sum": "internal0.25",
-             "inc_internal0": "internal0", "inc_internal0_sum": "internal0"}
+             "inc_internal0": "internal0", "inc_internal0_sum": "internal0", "inc_internal0_ce_logits": "internal0_ce_logits",
+             "inc_internal0_ce_logits_base": "internal0_ce_logits"}
 BASELINE = {"internal_node_weight": 1.0, "tree_min_ancestors": "all", "level_ce_normalisation": "reached", "level_ce_input": "sigmoid",
             "decision": "path-product", "pseudo_label_rule": "path-product"}
 """The rules every TOPICS variant starts from (the paper's text), pinned so that changing a code
@@ -163,6 +174,18 @@ def internal_node_iou(folder: Path, data: Path) -> float | None:
     return float((tp / (tp + fp + fn).clamp_min(1))[has_truth].mean() * 100)
 
 
+def scored(folder: Path, name: str, score, data: Path):
+    """``score(folder, data)``, kept in ``folder/name.json`` so that a rerun only reads it."""
+    from topics.files import atomic_write_text
+
+    cache = folder / f"{name}.json"
+    if cache.is_file():
+        return json.loads(cache.read_text())["value"]
+    value = score(folder, data)
+    atomic_write_text(cache, json.dumps({"value": value}))
+    return value
+
+
 def summary(metrics: dict, split: str) -> dict:
     steps = metrics["steps"]
     last = steps[max(steps, key=int)][split]
@@ -221,10 +244,12 @@ def main() -> None:
     order = [name for name in order if seeds[name]]
     results = {name: [json.loads((folders[(name, s)] / "metrics.json").read_text()) for s in seeds[name]] for name in order}
     decisions = {}
-    for which in ("default", "pl_product", "inc_internal0.25", "inc_internal0"):
+    for which in ("default", "pl_product", "inc_internal0.25", "inc_internal0", "internal0", "internal0_ce_logits",
+                  "inc_internal0_ce_logits", "inc_internal0_ce_logits_base"):
         if which in order:
-            decisions[which] = [decision_scores(folders[(which, s)], args.data) for s in seeds[which]]
-    internal = {name: [internal_node_iou(folders[(name, s)], args.data) for s in seeds[name]] for name in order}
+            decisions[which] = [scored(folders[(which, s)], "decisions", decision_scores, args.data) for s in seeds[which]]
+    internal = {name: [scored(folders[(name, s)], "internal_node_iou", internal_node_iou, args.data) for s in seeds[name]]
+                for name in order}
     text = report(results, decisions, internal, args)
     (args.out / "options.md").write_text(text + "\n")
     (args.out / "options.json").write_text(json.dumps({"results": results, "decisions": decisions, "internal_node_iou": internal}, indent=1))

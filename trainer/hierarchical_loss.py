@@ -14,10 +14,11 @@ at 0 only the leaves' terms remain, and internal nodes learn through the leaves'
 and the per-level CE).
 
 Per-level cross-entropy (TOPICS §III-C). For every level, s'_v = max_{u ∈ D(v)} s_u of the level's
-nodes enter a softmax cross-entropy against the label's ancestor at that level. As in the
-reference, the scores s' (in [0, 1]) are the softmax inputs by default; ``LevelInput.LOGITS`` feeds
-the descendant-max logits M_v instead (HSSN's per-level CE), a softmax that can saturate, so that
-siblings compete directly as in a flat softmax. ``LevelNormalisation`` picks the
+nodes enter a softmax cross-entropy against the label's ancestor at that level. ``LevelInput``
+picks what s is: the sigmoid scores σ(M_v) ∈ [0, 1] (the reference code; a nearly flat softmax
+that cannot go below log(1 + (K − 1)/e)), or the descendant-max logits M_v themselves (HSSN's
+per-level CE, which the paper extends and whose text calls s logits), a softmax that can saturate,
+so that siblings compete directly as in a flat softmax. ``LevelNormalisation`` picks the
 mean's denominator: the pixels that reach the level (pixels without an ancestor there and ignored
 pixels are left out), or all pixels, ignored ones included (the reference code).
 

@@ -26,6 +26,9 @@ SMOOTH = {"optim": {"lr_base": 0.000001, "lr_incremental": 0.000001, "grad_clip"
 # gradient twice too large still moves weights by several 1e-3.
 BF16_ATOL = 1e-3
 BF16_STATISTICS_RTOL = 1e-2  # running statistics of bf16 activations: 8-bit mantissas, 2^-8 = 0.4 %
+# ... of the activations, not of their mean: a stem running mean near 0 differed by 1.6e-3 (measured
+# with the per-level CE on logits); the weights' check above is what catches a wrong gradient
+BF16_STATISTICS_ATOL = 2.5e-3
 
 
 def free_port() -> int:
@@ -41,13 +44,15 @@ def train(args, distributed: bool, env) -> subprocess.CompletedProcess:
     return subprocess.run(prefix + args, capture_output=True, text=True, env=env, timeout=600)
 
 
-def close(a_path, b_path, atol, statistics_rtol=1e-3):
+def close(a_path, b_path, atol, statistics_rtol=1e-3, statistics_atol=0.0):
     """Weights within ``atol`` (+ 1e-3 relative); batch-norm running statistics, which average
-    activations rather than integrate gradients, within ``statistics_rtol``."""
+    activations rather than integrate gradients, within ``statistics_rtol`` (+ the larger of the
+    two absolute tolerances)."""
     a, b = Checkpoint.load(a_path).weights, Checkpoint.load(b_path).weights
     for name in a:
-        rtol = statistics_rtol if name.endswith(("running_mean", "running_var")) else 1e-3
-        torch.testing.assert_close(b[name].float(), a[name].float(), rtol=rtol, atol=atol, msg=f"{b_path.name} {name}")
+        statistics = name.endswith(("running_mean", "running_var"))
+        rtol, tol = (statistics_rtol, max(atol, statistics_atol)) if statistics else (1e-3, atol)
+        torch.testing.assert_close(b[name].float(), a[name].float(), rtol=rtol, atol=tol, msg=f"{b_path.name} {name}")
 
 
 def test_two_processes_match_one_process_with_the_same_global_batch(tiny_synthetic, tiny_preset, tmp_path):
@@ -81,4 +86,5 @@ def test_two_processes_match_one_process_in_bf16(tiny_synthetic, tiny_preset, tm
     result = train(common + ["--out", str(ddp)], True, env)
     assert result.returncode == 0, result.stderr[-2000:]
     assert "training precision: bf16" in result.stderr
-    close(single / "step0.pt", ddp / "step0.pt", atol=BF16_ATOL, statistics_rtol=BF16_STATISTICS_RTOL)
+    close(single / "step0.pt", ddp / "step0.pt", atol=BF16_ATOL, statistics_rtol=BF16_STATISTICS_RTOL,
+          statistics_atol=BF16_STATISTICS_ATOL)

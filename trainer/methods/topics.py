@@ -10,8 +10,9 @@ decision and the pseudo-label rule (path product of sigmoids or path sum of logi
 ``topics.trainer.decision``), the tree-min ancestor set and the per-level CE normalisation (see
 ``topics.trainer.hierarchical_loss``); shared with ``joint`` through ``HierarchyRules``. The
 defaults were measured on held-out training images (README, "The rules where the paper and its
-code differ"): all as the paper states except that internal nodes have no tree-min terms of
-their own (``internal_node_weight = 0``; 1 is the paper's formula).
+code differ"): internal nodes have no tree-min terms of their own (``internal_node_weight = 0``;
+1 is the paper's formula), and the per-level CE reads the descendant-max logits (HSSN, as the
+paper words it; the reference code feeds their sigmoids).
 """
 
 from __future__ import annotations
