@@ -109,6 +109,7 @@ def ablations(mode: Mode) -> dict[str, list[tuple[str, Experiment]]]:
             ("  + L_dist", variant("hy_dist", {"method_options": {"relation_weight": 0.0}}, base=share)),
             ("  + L_rel (TOPICS)", topics),
             ("TOPICS without L_dist", variant("no_dist", {"method_options": {"radius_weight": 0.0}}, base=share)),
+            ("TOPICS + old-node distillation (not in the paper)", variant("kd1", {"method_options": {"distillation_weight": 1.0}}, base=share)),
         ],
         "hierarchical loss": [
             ("flat BCE", variant("hy_pl_flatbce", {"method_options": {"hierarchical_loss": "flat-bce"}})),

@@ -63,13 +63,22 @@ VARIANTS: dict[str, tuple[str, list[str], dict, bool]] = {
                                 {"method_options": {"internal_node_weight": 0.0, "level_ce_input": "logits"}}, True),
     "inc_internal0_ce_logits_base": ("14-1 all steps from the internal0_ce_logits base step, sigmoid per-level CE from step 1 on", [],
                                      {"method_options": {"internal_node_weight": 0.0}}, True),
+    "inc_internal0_ce_logits_sum": ("14-1 all steps, leaves-only tree-min, per-level CE on logits, pseudo-labels by σ(path sum) (reference)",
+                                    [], {"method_options": {"internal_node_weight": 0.0, "level_ce_input": "logits",
+                                                            "pseudo_label_rule": "path-sum"}}, True),
+    "inc_ce_logits_kd1": ("14-1 all steps, the defaults plus old-node sigmoid distillation on background pixels, weight 1 (not in the paper)",
+                          [], {"method_options": {"internal_node_weight": 0.0, "level_ce_input": "logits", "distillation_weight": 1.0}}, True),
+    "inc_ce_logits_kd10": ("14-1 all steps, the defaults plus old-node sigmoid distillation on background pixels, weight 10 (not in the paper)",
+                           [], {"method_options": {"internal_node_weight": 0.0, "level_ce_input": "logits", "distillation_weight": 10.0}}, True),
     "mib": ("14-1 all steps, MiB (flat softmax, its own base step): reference point", ["--method", "mib"], {}, True),
     "inc_internal0_sum": ("14-1 all steps, tree-min terms of leaves only, pseudo-labels by σ(path sum)", [],
                           {"method_options": {"internal_node_weight": 0.0, "pseudo_label_rule": "path-sum"}}, True),
 }
 BASE_FROM = {"pl_product": "default", "pl_sum": "default", "inc_internal0.25": "internal0.25", "inc_internal0.25_sum": "internal0.25",
              "inc_internal0": "internal0", "inc_internal0_sum": "internal0", "inc_internal0_ce_logits": "internal0_ce_logits",
-             "inc_internal0_ce_logits_base": "internal0_ce_logits"}
+             "inc_internal0_ce_logits_base": "internal0_ce_logits",
+             "inc_internal0_ce_logits_sum": "internal0_ce_logits", "inc_ce_logits_kd1": "internal0_ce_logits",
+             "inc_ce_logits_kd10": "internal0_ce_logits"}
 BASELINE = {"internal_node_weight": 1.0, "tree_min_ancestors": "all", "level_ce_normalisation": "reached", "level_ce_input": "sigmoid",
             "decision": "path-product", "pseudo_label_rule": "path-product"}
 """The rules every TOPICS variant starts from (the paper's text), pinned so that changing a code
@@ -245,7 +254,8 @@ def main() -> None:
     results = {name: [json.loads((folders[(name, s)] / "metrics.json").read_text()) for s in seeds[name]] for name in order}
     decisions = {}
     for which in ("default", "pl_product", "inc_internal0.25", "inc_internal0", "internal0", "internal0_ce_logits",
-                  "inc_internal0_ce_logits", "inc_internal0_ce_logits_base"):
+                  "inc_internal0_ce_logits", "inc_internal0_ce_logits_base", "inc_internal0_ce_logits_sum",
+                  "inc_ce_logits_kd1", "inc_ce_logits_kd10"):
         if which in order:
             decisions[which] = [scored(folders[(which, s)], "decisions", decision_scores, args.data) for s in seeds[which]]
     internal = {name: [scored(folders[(name, s)], "internal_node_iou", internal_node_iou, args.data) for s in seeds[name]]

@@ -240,3 +240,41 @@ def test_only_the_flat_bce_ablation_drops_the_taxonomy_nodes(loss, flat, config_
         assert step.space.flat is flat
         labelled = {name for task in plan.protocol.tasks[: step.space.step + 1] for name in task}
         assert (set(step.space.names) <= labelled | {"void"}) is flat
+
+
+def test_topics_distillation_is_the_bce_of_old_node_sigmoids_on_background_pixels_only(config_for, tiny_synthetic, tmp_path):
+    from topics.trainer.model import NetOutput
+
+    weight = 2.0
+    options = {"distillation_weight": weight, "relation_weight": 0.0, "radius_weight": 0.0, "pseudo_labels": False}
+    plan, model, ctx = step_one(config_for, "topics", tiny_synthetic, tmp_path, method_options=options)
+    num_old, num_new = ctx.step.num_old, len(ctx.step.parent)
+    generator = torch.Generator().manual_seed(0)
+    old_logits = 3 * torch.randn(2, num_old, 6, 7, generator=generator, dtype=torch.float64)
+    logits = torch.cat([old_logits + torch.randn(old_logits.shape, generator=generator, dtype=torch.float64),
+                        torch.randn(2, num_new - num_old, 6, 7, generator=generator, dtype=torch.float64)], dim=1).requires_grad_()
+    labels = torch.zeros(2, 6, 7, dtype=torch.long)
+    labels[:, :3] = num_old  # the step's new class
+    labels[0, 5, :2] = 255  # unlabelled
+    embedding = torch.zeros(2, 4, 6, 7, dtype=torch.float64)
+    plan.method.prepare(model, ctx, None)
+    terms = plan.method.loss(model, NetOutput(logits, embedding, []), NetOutput(old_logits, embedding, []), labels, ctx)
+    # oracle: w · Σ_c mean over background pixels of −[p log σ(z) + (1 − p) log(1 − σ(z))], p = σ(z_old)
+    p, q = torch.sigmoid(old_logits), torch.sigmoid(logits[:, :num_old])
+    bce = -(p * torch.log(q) + (1 - p) * torch.log(1 - q)).sum(dim=1)
+    background = labels == 0
+    torch.testing.assert_close(terms["distillation"], weight * bce[background].mean())
+    (grad,) = torch.autograd.grad(terms["distillation"], logits)
+    assert grad.permute(1, 0, 2, 3)[:, ~background].abs().max() == 0  # new-class and unlabelled pixels
+    assert grad[:, num_old:].abs().max() == 0  # new nodes have no old output to match
+    assert grad[:, :num_old].permute(1, 0, 2, 3)[:, background].abs().min() > 0
+    # at the old model's own logits the term is at its minimum
+    same = torch.cat([old_logits, logits[:, num_old:].detach()], dim=1).requires_grad_()
+    at_old = plan.method.loss(model, NetOutput(same, embedding, []), NetOutput(old_logits, embedding, []), labels, ctx)
+    torch.testing.assert_close(torch.autograd.grad(at_old["distillation"], same)[0], torch.zeros_like(same), atol=1e-12, rtol=0)
+
+
+def test_topics_distillation_trains_at_incremental_steps_only(config_for, topics_terms, tiny_synthetic, tmp_path):
+    train_run(config_for("topics", method_options={"distillation_weight": 1.0}), tiny_synthetic, tmp_path / "run", 0, 1)
+    assert "distillation" not in topics_terms[False]
+    assert topics_terms[True]["distillation"], topics_terms

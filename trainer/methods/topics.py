@@ -5,6 +5,11 @@ Step t loss: L_hier(new GT ∪ pseudo-labels) + w_rel·L_rel + w_dist·L_dist, w
 5·tree-min + 1·per-level CE. Pseudo-labels replace background pixels by the old model's best class
 when its probability exceeds 0.5 (else the pixel is ignored).
 
+``distillation_weight`` > 0 adds a term the paper does not have: on the pixels the step labels as
+background, every old node's sigmoid is distilled from the old model, w · Σ_{c old} mean_bg
+BCE(σ(z_c), σ(z_c^old)), so that the old nodes are constrained where no pseudo-label is confident
+(0, the default, is the method as published; benchmarks/results/topics_options_demo.md measures it).
+
 Where the paper's text and the reference code differ, both are options (``TopicsOptions``): the
 decision and the pseudo-label rule (path product of sigmoids or path sum of logits, see
 ``topics.trainer.decision``), the tree-min ancestor set and the per-level CE normalisation (see
@@ -33,6 +38,7 @@ from topics.trainer.decision import DecisionRule, pseudo_labels
 from topics.trainer.heads import HyperbolicHead, NewClassInit
 from topics.trainer.hierarchy_rules import HierarchyRules
 from topics.trainer.methods.base import Method, StepContext
+from topics.trainer.methods.flat_losses import channel_bce
 from topics.trainer.model import NetOutput, SegmentationNet
 from topics.trainer.radius_loss import radius_loss
 from topics.trainer.relation_loss import offset_plane_distances, relation_loss, relation_positives
@@ -52,6 +58,7 @@ class TopicsOptions(HierarchyRules):
     relation_top_k: int = 3
     relation_tau: float = 0.07
     radius_weight: float = 0.01
+    distillation_weight: float = 0.0  # not in the paper: old nodes' sigmoids kept on background pixels (0: as published)
     pseudo_labels: bool = True
     pseudo_threshold: float = 0.5
     pseudo_label_rule: DecisionRule = DecisionRule.PATH_PRODUCT
@@ -61,7 +68,7 @@ class TopicsOptions(HierarchyRules):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        for name in ("relation_weight", "radius_weight"):
+        for name in ("relation_weight", "radius_weight", "distillation_weight"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"method_options.{name} must be >= 0, got {getattr(self, name)}")
         if not 0 < self.relation_tau <= 10:
@@ -104,16 +111,20 @@ class Topics(Method):
     def loss(self, model: SegmentationNet, out: NetOutput, old_out: NetOutput | None, labels: Tensor,
              ctx: StepContext) -> dict[str, Tensor]:
         opts = self.options
-        if old_out is not None and opts.pseudo_labels:
+        background = labels == 0  # the pixels whose old classes the step's labels do not show
+        if old_out is not None:
             with torch.no_grad():
                 old_logits = old_out.full_logits(labels.shape[-2:])
-                labels = pseudo_labels(labels, old_logits, ctx.old_decode, ctx.old_candidates, opts.pseudo_threshold,
-                                       opts.pseudo_label_rule)
+                if opts.pseudo_labels:
+                    labels = pseudo_labels(labels, old_logits, ctx.old_decode, ctx.old_candidates, opts.pseudo_threshold,
+                                           opts.pseudo_label_rule)
         logits = out.full_logits(labels.shape[-2:])
         terms = self._hierarchy_terms(out, logits, labels, ctx)
         if old_out is None:
             return terms
         num_old = ctx.step.num_old
+        if opts.distillation_weight > 0:
+            terms["distillation"] = opts.distillation_weight * channel_bce(logits[:, :num_old], torch.sigmoid(old_logits), background)
         if self.positives is not None:
             head = model.head
             current = offset_plane_distances(head.offsets[:num_old], head.normals[:num_old], c=head.curvature)
