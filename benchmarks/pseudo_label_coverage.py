@@ -15,8 +15,6 @@ import argparse
 import json
 from pathlib import Path
 
-IGNORED = "ignored"
-
 
 def coverage(folder: Path, step: int, data: Path, rule: str, threshold: float) -> dict[str, dict[str, float]]:
     """{class: {"pixels": n, "self": share, "ignored": share, "top other": name, "top other share": share}}."""

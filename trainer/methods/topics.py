@@ -112,7 +112,7 @@ class Topics(Method):
              ctx: StepContext) -> dict[str, Tensor]:
         opts = self.options
         background = labels == 0  # the pixels whose old classes the step's labels do not show
-        if old_out is not None:
+        if old_out is not None and (opts.pseudo_labels or opts.distillation_weight > 0):
             with torch.no_grad():
                 old_logits = old_out.full_logits(labels.shape[-2:])
                 if opts.pseudo_labels:
