@@ -111,7 +111,7 @@ class Topics(Method):
     def loss(self, model: SegmentationNet, out: NetOutput, old_out: NetOutput | None, labels: Tensor,
              ctx: StepContext) -> dict[str, Tensor]:
         opts = self.options
-        background = labels == 0  # the pixels whose old classes the step's labels do not show
+        step_labels = labels  # before pseudo-labelling: its background (0) is what the distillation covers
         if old_out is not None and (opts.pseudo_labels or opts.distillation_weight > 0):
             with torch.no_grad():
                 old_logits = old_out.full_logits(labels.shape[-2:])
@@ -124,7 +124,7 @@ class Topics(Method):
             return terms
         num_old = ctx.step.num_old
         if opts.distillation_weight > 0:
-            terms["distillation"] = opts.distillation_weight * channel_bce(logits[:, :num_old], torch.sigmoid(old_logits), background)
+            terms["distillation"] = opts.distillation_weight * channel_bce(logits[:, :num_old], torch.sigmoid(old_logits), step_labels == 0)
         if self.positives is not None:
             head = model.head
             current = offset_plane_distances(head.offsets[:num_old], head.normals[:num_old], c=head.curvature)
