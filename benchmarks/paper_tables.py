@@ -3,6 +3,8 @@ per-step plots and a report on the paper's claims. One command; every run resume
 
     .venv/bin/python benchmarks/paper_tables.py --out runs/paper --quick            # about 3 minutes
     .venv/bin/python benchmarks/paper_tables.py --out runs/paper --jobs 2           # about 2 hours; rerun to resume
+    .venv/bin/python benchmarks/paper_tables.py --out runs/paper --jobs 2 --resume-from benchmarks/results/paper/results.json
+                                                                   # in a fresh checkout: only the runs that file lacks
     .venv/bin/python benchmarks/paper_tables.py --out runs/paper-mapillary --dataset mapillary --jobs 2   # Table II
 
 Every experiment is one ``topics-train`` run folder under OUT/runs/; an interrupted command reruns
@@ -216,6 +218,29 @@ def run(experiment: Experiment, data: Path, out: Path, mode: Mode, log, threads:
     return json.loads(metrics.read_text())
 
 
+def restore_runs(source: Path, out: Path, experiments: list[Experiment], described: dict, without_seeds, log) -> None:
+    """Mark the planned runs that ``source`` (an earlier run's results.json, e.g. a committed report's)
+    holds as finished under OUT/runs/, so that only the missing ones train: run folders do not outlive
+    a session, the committed results do. Its mode must be this one's, seeds aside."""
+    try:
+        earlier = json.loads(source.read_text())
+    except (OSError, ValueError) as exc:
+        raise SystemExit(f"error: cannot read --resume-from {source}: {exc}") from None
+    if "metrics" not in earlier or "mode" not in earlier:
+        raise SystemExit(f"error: {source} holds no per-run metrics (written before --resume-from existed); rerun those runs instead")
+    if without_seeds(earlier["mode"]) != described:
+        raise SystemExit(f"error: {source} holds runs of another mode than this command's; use the same options")
+    restored = 0
+    for experiment in experiments:
+        folder = out / "runs" / experiment.name
+        if experiment.name in earlier["metrics"] and not (folder / "done").is_file():
+            folder.mkdir(parents=True, exist_ok=True)
+            (folder / "metrics.json").write_text(json.dumps(earlier["metrics"][experiment.name]))
+            (folder / "done").write_text(f"restored from {source}\n")
+            restored += 1
+    log(f"restored {restored} finished run(s) from {source}")
+
+
 def final(metrics: dict) -> dict:
     return metrics["steps"][max(metrics["steps"], key=int)]["val"]
 
@@ -420,6 +445,8 @@ def main() -> None:
     for name in ("train", "val", "epochs-base", "epochs-incremental"):
         parser.add_argument(f"--{name}", type=int, help=f"override the mode's {name.replace('-', ' ')}")
     parser.add_argument("--seeds", type=int, help="override the number of seeds (0..N-1)")
+    parser.add_argument("--resume-from", type=Path, help="an earlier results.json of the same mode (e.g. the committed report's): "
+                                                         "its runs count as finished, only the others train")
     args = parser.parse_args()
     mode = default_mode(args)
     overrides = {key: getattr(args, key) for key in ("train", "val", "epochs_base", "epochs_incremental") if getattr(args, key)}
@@ -445,6 +472,8 @@ def main() -> None:
     if mode.ablations:
         experiments += [e for rows in ablations(mode).values() for _, e in rows]
     unique = list({e.name: e for e in experiments}.values())
+    if args.resume_from:
+        restore_runs(args.resume_from, args.out, unique, described, without_seeds, log)
     jobs = max(1, args.jobs)
     threads = max(1, (os.cpu_count() or 1) // jobs)
     results: dict = {}
@@ -460,8 +489,10 @@ def main() -> None:
     claim_rows = claims(results, mode, {})
     notes = args.notes.read_text() if args.notes else ""
     write_report(args.out, mode, results, args, plots, claim_rows, notes)
+    # "metrics" holds every run's per-step metrics, so that --resume-from can continue from this file alone
     (args.out / "results.json").write_text(json.dumps({"mode": vars(mode), "claims": claim_rows,
-                                                       "final": {k: final(v) for k, v in results.items()}}, indent=1, default=list))
+                                                       "final": {k: final(v) for k, v in results.items()},
+                                                       "metrics": results}, indent=1, default=list))
     log(f"wrote {args.out / 'report.md'}")
 
 

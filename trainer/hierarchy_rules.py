@@ -21,7 +21,7 @@ class HierarchyRules:
     internal_node_weight: float = 0.0  # tree-min weight of nodes with children, relative to leaves (1: the paper)
     tree_min_ancestors: AncestorSet = AncestorSet.ALL
     level_ce_normalisation: LevelNormalisation = LevelNormalisation.REACHED
-    level_ce_input: LevelInput = LevelInput.LOGITS  # HSSN's per-level CE (the reference feeds sigmoids)
+    level_ce_input: LevelInput = LevelInput.SIGMOID  # the reference; LOGITS is HSSN's per-level CE
     decision: DecisionRule = DecisionRule.PATH_SUM  # the reference code's rule; path-product is the paper's text
 
     def __post_init__(self) -> None:

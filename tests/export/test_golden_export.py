@@ -1,4 +1,4 @@
-"""Exports of committed checkpoints are byte-identical to what the toolkit wrote when they were made.
+"""Exports of committed checkpoints are byte-identical to what the toolkit wrote when they were made, the parity gate's measured rounding aside.
 
 The checkpoints under ``tests/fixtures/golden`` were trained by commit df4cd8d
 (``tests/fixtures/golden/make_checkpoints.py`` recreates them). A refactoring must leave the
@@ -10,22 +10,28 @@ candidates per quad, issue 12), the body and head unchanged; then Asinh (head) a
 (log-sigmoids) became vectorised Abs/Min/Mul/Add/Sqrt/Log/Sign and Exp/Add/Log (onnxruntime runs
 both as scalar loops; issue 12), the body unchanged; then the TOPICS metadata's method options
 gained ``distillation_weight`` (0.0 for checkpoints from before; removing that key from the
-metadata gives the previous hash), the graph unchanged.
+metadata gives the previous hash), the graph unchanged; then the hash left out the parity gate's
+measured differences (``topics.parity``'s ``max_*_diff``). Those are ONNX-vs-PyTorch rounding on the
+exporting CPU: an AVX-512 EPYC wrote other last bits than the machines the hashes came from, and
+``ATEN_CPU_CAPABILITY=default`` others again, with every other byte equal. They are checked against
+the gate's limit instead.
 """
 
 import hashlib
+import json
 from pathlib import Path
 
+import onnx
 import pytest
 
 from topics.export.exporter import ExportConfig, export_checkpoint
 
 GOLDEN = Path(__file__).parents[1] / "fixtures" / "golden"
 EXPECTED = {
-    ("topics-14-1-step1.pt", None): "cfba4c16ef634a38f0658fc390f04c1da4440f4f4397d02b89ab180aed147937",
-    ("topics-14-1-step1.pt", (48, 80)): "c9b0ab2c3ddcf8cdd3832ee0e725f574992864fe72cd56e1bf2d5e49386fb075",
-    ("finetune-14-1-step1.pt", None): "7fe1f716337460a6ea0bbe8acf508230c3eb918c56809abf0004cb8f90a103e7",
-    ("finetune-14-1-step1.pt", (48, 80)): "7e59e71fdb9b184d149577804766e2bc8e8aee4b79dcc29e268f71fe5f600eb2",
+    ("topics-14-1-step1.pt", None): "0698dc6df959f5644364621adb0749cba23deb84d63bd4ec646ec1de5bd567f7",
+    ("topics-14-1-step1.pt", (48, 80)): "8f4a3e322099385b124eacbf31fb9583f6d246c7927311b4d210f92ee8f66359",
+    ("finetune-14-1-step1.pt", None): "f2bbfb1919ef8fba40c81bd635473a51227b38cee31ad4076b0dc60406a4233b",
+    ("finetune-14-1-step1.pt", (48, 80)): "e108380f4a87c1e7c71080d7c539a2a5d3349d1cf20e8c70251e48eade6dadec",
 }
 
 
@@ -33,5 +39,13 @@ EXPECTED = {
 @pytest.mark.parametrize(("checkpoint", "static"), list(EXPECTED), ids=lambda v: str(v))
 def test_export_of_a_committed_checkpoint_is_byte_identical(checkpoint, static, tmp_path):
     out = tmp_path / "model.onnx"
-    export_checkpoint(GOLDEN / checkpoint, out, ExportConfig(parity_images=2, static_size=static), None)
-    assert hashlib.sha256(out.read_bytes()).hexdigest() == EXPECTED[(checkpoint, static)]
+    config = ExportConfig(parity_images=2, static_size=static)
+    export_checkpoint(GOLDEN / checkpoint, out, config, None)
+    model = onnx.load(str(out))
+    parity = next(entry for entry in model.metadata_props if entry.key == "topics.parity")
+    measured = json.loads(parity.value)
+    assert measured.pop("max_logprob_diff") <= config.max_logprob_diff
+    assert measured.pop("max_confidence_diff") <= config.max_logprob_diff  # |e^a - e^b| <= |a - b| for a, b <= 0
+    assert measured["label_agreement"] >= config.min_agreement
+    parity.value = json.dumps(measured, sort_keys=True, separators=(",", ":"))
+    assert hashlib.sha256(model.SerializeToString()).hexdigest() == EXPECTED[(checkpoint, static)]

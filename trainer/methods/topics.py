@@ -16,9 +16,9 @@ decision and the pseudo-label rule (path product of sigmoids or path sum of logi
 ``topics.trainer.hierarchical_loss``); shared with ``joint`` through ``HierarchyRules``. The
 defaults were measured on held-out training images (README, "The rules where the paper and its
 code differ"): internal nodes have no tree-min terms of their own (``internal_node_weight = 0``;
-1 is the paper's formula), the per-level CE reads the descendant-max logits (HSSN, as the paper
-words it; the reference code feeds their sigmoids), and the decision sums the logits along the
-path (the reference code; the paper's text multiplies their sigmoids).
+1 is the paper's formula), the per-level CE reads the sigmoids of the descendant-max logits (the
+reference code; the logits themselves, HSSN's CE, are an option), and the decision sums the logits
+along the path (the reference code; the paper's text multiplies their sigmoids).
 """
 
 from __future__ import annotations
