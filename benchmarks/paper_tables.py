@@ -3,7 +3,7 @@ per-step plots and a report on the paper's claims. One command; every run resume
 
     .venv/bin/python benchmarks/paper_tables.py --out runs/paper --quick            # about 3 minutes
     .venv/bin/python benchmarks/paper_tables.py --out runs/paper --jobs 2           # about 2 hours; rerun to resume
-    .venv/bin/python benchmarks/paper_tables.py --out runs/paper --jobs 2 --resume-from benchmarks/results/paper/results.json
+    .venv/bin/python benchmarks/paper_tables.py --out runs/paper --jobs 2 --resume-from benchmarks/results/paper_rerun/results.json
                                                                    # in a fresh checkout: only the runs that file lacks
     .venv/bin/python benchmarks/paper_tables.py --out runs/paper-mapillary --dataset mapillary --jobs 2   # Table II
 
@@ -218,10 +218,9 @@ def run(experiment: Experiment, data: Path, out: Path, mode: Mode, log, threads:
     return json.loads(metrics.read_text())
 
 
-def restore_runs(source: Path, out: Path, experiments: list[Experiment], described: dict, without_seeds, log) -> None:
-    """Mark the planned runs that ``source`` (an earlier run's results.json, e.g. a committed report's)
-    holds as finished under OUT/runs/, so that only the missing ones train: run folders do not outlive
-    a session, the committed results do. Its mode must be this one's, seeds aside."""
+def earlier_metrics(source: Path, described: dict, without_seeds) -> dict[str, dict]:
+    """Per-run metrics of an earlier run's results.json (e.g. a committed report's), whose mode must
+    be this command's, seeds aside: run folders do not outlive a session, the committed results do."""
     try:
         earlier = json.loads(source.read_text())
     except (OSError, ValueError) as exc:
@@ -230,15 +229,23 @@ def restore_runs(source: Path, out: Path, experiments: list[Experiment], describ
         raise SystemExit(f"error: {source} holds no per-run metrics (written before --resume-from existed); rerun those runs instead")
     if without_seeds(earlier["mode"]) != described:
         raise SystemExit(f"error: {source} holds runs of another mode than this command's; use the same options")
+    return earlier["metrics"]
+
+
+def restore_runs(metrics: dict[str, dict], out: Path, experiments: list[Experiment]) -> int:
+    """Mark the planned runs that ``metrics`` holds as finished under OUT/runs/, so that only the
+    missing ones train; the number restored."""
+    from topics.files import atomic_write_text
+
     restored = 0
     for experiment in experiments:
         folder = out / "runs" / experiment.name
-        if experiment.name in earlier["metrics"] and not (folder / "done").is_file():
+        if experiment.name in metrics and not (folder / "done").is_file():
             folder.mkdir(parents=True, exist_ok=True)
-            (folder / "metrics.json").write_text(json.dumps(earlier["metrics"][experiment.name]))
-            (folder / "done").write_text(f"restored from {source}\n")
+            atomic_write_text(folder / "metrics.json", json.dumps(metrics[experiment.name]))
+            atomic_write_text(folder / "done", "restored by --resume-from\n")
             restored += 1
-    log(f"restored {restored} finished run(s) from {source}")
+    return restored
 
 
 def final(metrics: dict) -> dict:
@@ -459,6 +466,7 @@ def main() -> None:
     described = without_seeds(json.loads(json.dumps(vars(mode), default=list)))
     if stamp.is_file() and without_seeds(json.loads(stamp.read_text())) != described:
         raise SystemExit(f"error: {args.out} holds runs of another mode ({stamp.read_text()}); use another --out")
+    earlier = earlier_metrics(args.resume_from, described, without_seeds) if args.resume_from else {}
     stamp.write_text(json.dumps(described, sort_keys=True))
     log = lambda text: print(f"[{time.strftime('%H:%M:%S')}] {text}", flush=True)  # noqa: E731
     data = args.data or args.out / "data"
@@ -473,7 +481,7 @@ def main() -> None:
         experiments += [e for rows in ablations(mode).values() for _, e in rows]
     unique = list({e.name: e for e in experiments}.values())
     if args.resume_from:
-        restore_runs(args.resume_from, args.out, unique, described, without_seeds, log)
+        log(f"restored {restore_runs(earlier, args.out, unique)} finished run(s) from {args.resume_from}")
     jobs = max(1, args.jobs)
     threads = max(1, (os.cpu_count() or 1) // jobs)
     results: dict = {}
@@ -489,10 +497,13 @@ def main() -> None:
     claim_rows = claims(results, mode, {})
     notes = args.notes.read_text() if args.notes else ""
     write_report(args.out, mode, results, args, plots, claim_rows, notes)
-    # "metrics" holds every run's per-step metrics, so that --resume-from can continue from this file alone
+    # "metrics" holds the per-step metrics of every finished run in the folder (those of more seeds
+    # included), so that --resume-from can continue from this file alone
+    finished = {folder.name: json.loads((folder / "metrics.json").read_text()) for folder in sorted((args.out / "runs").iterdir())
+                if (folder / "done").is_file() and (folder / "metrics.json").is_file()}
     (args.out / "results.json").write_text(json.dumps({"mode": vars(mode), "claims": claim_rows,
                                                        "final": {k: final(v) for k, v in results.items()},
-                                                       "metrics": results}, indent=1, default=list))
+                                                       "metrics": {**finished, **results}}, indent=1, default=list))
     log(f"wrote {args.out / 'report.md'}")
 
 
