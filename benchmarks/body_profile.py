@@ -29,6 +29,7 @@ import onnxruntime as ort
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 from int8_variants import cpu_flags  # noqa: E402
+from report_files import write_report  # noqa: E402
 from runtimes import conv_microbenchmark  # noqa: E402
 
 from topics.onnx_session import cpu_session  # noqa: E402
@@ -161,8 +162,7 @@ def main() -> None:
                          "efficiency": k["flops"] / (k["ms"] / 1000) / peak if k["ms"] else None} for name, k in kinds.items()},
         "other_ms_by_stage_and_op_type": dict(sorted(other.items(), key=lambda kv: -kv[1])),
     }
-    lines = [f"# Body profile: {args.model.name}", "",
-             f"{result['environment'].get('cpu', '')} ({', '.join(result['cpu_flags'])}); onnxruntime {ort.__version__}, {args.threads} threads, input {height}×{width}; "
+    lines = [f"{result['environment'].get('cpu', '')} ({', '.join(result['cpu_flags'])}); onnxruntime {ort.__version__}, {args.threads} threads, input {height}×{width}; "
              f"kernel time under the profiler, median over {args.rounds} rounds of {args.runs} runs; microbenchmark (3×3 conv "
              f"256→256 on 64×64, timed beside each round): {peak / 1e9:.1f} GFLOP/s.", "",
              f"Kernel time {total_ms:.2f} ms, of which convolutions {conv_ms:.2f} ms ({100 * conv_ms / total_ms:.1f} %); "
@@ -179,10 +179,7 @@ def main() -> None:
     text = "\n".join(lines)
     print(text)
     if args.report:
-        from topics.files import atomic_write_text
-
-        atomic_write_text(args.report, text + "\n")
-        atomic_write_text(args.report.with_suffix(".json"), json.dumps(result, indent=1))
+        write_report(args.report, f"Body profile: {args.model.name}", text, result)
 
 
 if __name__ == "__main__":

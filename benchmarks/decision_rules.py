@@ -12,7 +12,6 @@ Scores are kept in each run's folder (``decisions.json``), so a rerun only reads
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import sys
 from pathlib import Path
@@ -20,6 +19,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 from paper_tables import PROTOCOLS, fmt  # noqa: E402
+from report_files import write_report  # noqa: E402
 from topics_options import decision_scores, scored  # noqa: E402
 
 RULES = ("path-product", "path-sum")
@@ -71,10 +71,7 @@ def main() -> None:
     text = report(found, args.out)
     print(text)
     if args.report:
-        from topics.files import atomic_write_text
-
-        atomic_write_text(args.report, text + "\n")
-        atomic_write_text(args.report.with_suffix(".json"), json.dumps(found, indent=1))
+        write_report(args.report, "Decision rules at the paper-tables scale", text, {"runs": found})
 
 
 if __name__ == "__main__":
