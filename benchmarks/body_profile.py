@@ -122,6 +122,7 @@ def main() -> None:
     per_node: dict[str, list[float]] = defaultdict(list)
     ops: dict[str, str] = {}
     micro_ms = []
+    model_bytes = model.SerializeToString()
     with tempfile.TemporaryDirectory() as tmp:
         for round_index in range(args.rounds):
             start = time.perf_counter()
@@ -130,7 +131,7 @@ def main() -> None:
             micro_ms.append((time.perf_counter() - start) * 1000 / args.runs)
             folder = Path(tmp) / str(round_index)
             folder.mkdir()
-            for name, (op, ms) in profiled_kernel_ms(model.SerializeToString(), feed, args.threads, args.runs, folder).items():
+            for name, (op, ms) in profiled_kernel_ms(model_bytes, feed, args.threads, args.runs, folder).items():
                 per_node[name].append(ms)
                 ops[name] = op
     peak = conv_flop_count / (statistics.median(micro_ms) / 1000)
