@@ -14,7 +14,6 @@ Resize, the decision stage's elementwise ops).
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import sys
 import tempfile
@@ -34,7 +33,7 @@ from runtimes import conv_microbenchmark  # noqa: E402
 
 from topics.onnx_session import cpu_session  # noqa: E402
 from topics.runtime.bench import environment  # noqa: E402
-from topics.runtime.profile import stage_of  # noqa: E402
+from topics.runtime.profile import node_kernel_ms, stage_of  # noqa: E402
 
 
 def conv_flops(model: onnx.ModelProto, feed: dict) -> dict[str, dict]:
@@ -90,16 +89,7 @@ def profiled_kernel_ms(model_bytes: bytes, feed: dict, threads: int, runs: int, 
     session = cpu_session(model_bytes, threads, str(folder / "profile"))  # the runtime's own session settings
     for _ in range(runs + 1):
         session.run(None, feed)
-    events = json.loads(Path(session.end_profiling()).read_text())
-    windows = sorted((e["ts"], e["ts"] + e["dur"]) for e in events if e.get("cat") == "Session" and e.get("name") == "model_run")
-    start = windows[0][1]
-    totals: dict[str, list] = {}
-    for event in events:
-        if event.get("cat") == "Node" and event.get("name", "").endswith("_kernel_time") and event["ts"] >= start:
-            name = event["name"][: -len("_kernel_time")]
-            entry = totals.setdefault(name, [event.get("args", {}).get("op_name", "?"), 0.0])
-            entry[1] += event["dur"] / 1000.0 / runs
-    return {name: (op, ms) for name, (op, ms) in totals.items()}
+    return node_kernel_ms(session.end_profiling(), skip_runs=1)[0]
 
 
 def main() -> None:

@@ -149,8 +149,9 @@ def decision(hier: GraphBuilder, g: GraphBuilder, logits: str, image: str, plan:
     the restricted upsampling + argmax and the per-pixel outputs (nodes of ``g``); returns the
     output names.
 
-    Only each quad's 7 slots are upsampled; the hierarchy count of the chosen candidate is read
-    from the low-resolution counts at the pixel's nearest cell, one gather per pixel.
+    Only each quad's 7 slots are upsampled; the hierarchy node of the chosen candidate is read
+    from a low-resolution table of every candidate's node at the pixel's nearest cell, one
+    GatherElements per pixel.
     """
     path_sum = plan.rule is DecisionRule.PATH_SUM
     positive, negative = log_sigmoids(hier, logits, with_negative=not path_sum)  # log σ(−z) only feeds path-product
@@ -160,12 +161,10 @@ def decision(hier: GraphBuilder, g: GraphBuilder, logits: str, image: str, plan:
         both = hier.op("Concat", [positive, negative], axis=1)
         scores = hier.op("Conv", [both, hier.const("decode", plan.decode[:, :, None, None])], output=SCORES)
     path = hier.op("Conv", [positive, hier.const("path", plan.path[:, :, None, None])])
-    counts = _qualifying_counts(hier, path, plan)
+    nodes = _hierarchy_nodes(hier, _qualifying_counts(hier, path, plan), plan)
     size = _output_size(g, image, static_size)
     labels, best = restricted_argmax(g, scores, size, plan.num_candidates)  # (B, 1, H, W) each
-    depth = _count_at_pixels(g, counts, labels, size, plan)
-    flat = g.op("Add", [g.op("Mul", [labels, g.const("stride", np.array(plan.max_depth + 1, np.int64))]), depth])
-    hierarchy = g.op("Gather", [g.const("node_of", plan.node_of.reshape(-1)), flat], axis=0)
+    hierarchy = _at_pixels(g, nodes, labels, size)
     squeeze = g.const("squeeze_axis", np.array([1], np.int64))
     return {
         "labels": g.op("Squeeze", [labels, squeeze], output="labels"),
@@ -181,9 +180,12 @@ def restricted_argmax(g: GraphBuilder, scores: str, size: str, candidates: int) 
     (B, 1, H, W)): ``quad_restricted_max`` in standard ops.
 
     Edge Pad, the 4 corner Slices of every quad, ArgMax of each and TopK(3) of their sum give the
-    quad's 7 slots and, by GatherElements, the slots' 4 corner scores; then a column Gather and the
-    horizontal blend at (h + 1, W), a row Gather and the vertical blend at (H, W), ArgMax over the 7
-    slots, and one GatherElements of the slot's candidate. Only the 7 slots reach full resolution."""
+    quad's 7 slots and, by GatherElements, the slots' 4 corner scores; then the horizontal blend
+    at (2(h + 1), W) as one MatMul (``_column_blend``), the vertical difference at the quads' rows,
+    a row Gather and the vertical blend at (H, W), ArgMax over the 7 slots, and one GatherElements of
+    the slot's candidate. Only the 7 slots reach full resolution. The MatMul rounds the horizontal blend differently from the
+    trainer's a + (b − a)·f (in the last bit), so labels can differ from ``quad_restricted_max``
+    where two slots tie to within that rounding."""
     padded = g.op("Pad", [scores, g.const("pads", np.array([0, 0, 1, 1, 0, 0, 1, 1], np.int64))], mode="edge")
     axes = g.const("axes", np.array([2, 3], np.int64))
     corners = [g.op("Slice", [padded, g.const(f"start{a}{b}", np.array([a, b], np.int64)),
@@ -197,17 +199,30 @@ def restricted_argmax(g: GraphBuilder, scores: str, size: str, candidates: int) 
     values = [g.op("GatherElements", [c, slots], axis=1) for c in corners]
     quads = g.op("Shape", [slots])
     (rows, row_weight), (cols, col_weight) = (_source_quads(g, _dim(g, quads, axis), _dim(g, size, axis - 2)) for axis in (2, 3))
+    quad_rows = _dim(g, quads, 2)
+    left = g.op("Concat", [values[0], values[2]], axis=2)  # (B, K, 2(h + 1), w + 1): top rows, then bottom rows
+    right = g.op("Concat", [values[1], values[3]], axis=2)
+    across = g.op("MatMul", [g.op("Concat", [left, right], axis=3), _column_blend(g, cols, col_weight, _dim(g, quads, 3))])
+    two = g.const("axis2", np.array([2], np.int64))
+    top = g.op("Slice", [across, g.const("zero_row", np.array([0], np.int64)), quad_rows, two])  # (B, K, h + 1, W)
+    rise = g.op("Sub", [g.op("Slice", [across, quad_rows, g.const("end_row", np.array([END], np.int64)), two]), top])  # bottom − top
     row_weight = g.op("Unsqueeze", [row_weight, g.const("last", np.array([1], np.int64))])  # (H, 1)
-
-    def blend(a: str, b: str, weight: str) -> str:
-        return g.op("Add", [a, g.op("Mul", [g.op("Sub", [b, a]), weight])])
-
-    top = blend(g.op("Gather", [values[0], cols], axis=3), g.op("Gather", [values[1], cols], axis=3), col_weight)  # (B, K, h + 1, W)
-    bottom = blend(g.op("Gather", [values[2], cols], axis=3), g.op("Gather", [values[3], cols], axis=3), col_weight)
-    blended = blend(g.op("Gather", [top, rows], axis=2), g.op("Gather", [bottom, rows], axis=2), row_weight)  # (B, K, H, W)
+    blended = g.op("Add", [g.op("Gather", [top, rows], axis=2), g.op("Mul", [g.op("Gather", [rise, rows], axis=2), row_weight])])  # (B, K, H, W)
     slot = g.op("ArgMax", [blended], axis=1, keepdims=1)  # (B, 1, H, W)
     best = g.op("GatherElements", [blended, slot], axis=1)
     return _slot_candidates(g, slots, slot, rows, cols), best
+
+
+def _column_blend(g: GraphBuilder, cols: str, weight: str, quads: str) -> str:
+    """(2(w + 1), W) float: the horizontal blend as a matrix, M[q, x] = (1 − f_x)·[q = q_x] and
+    M[w + 1 + q, x] = f_x·[q = q_x], so that [left | right] · M = left·(1 − f) + right·f at each
+    column. One MatMul instead of a per-column Gather of every slot map: onnxruntime's Gather
+    copies one element at a time along the last axis, about 6× slower than this product."""
+    index = g.op("Range", [g.const("zero_q", np.array(0, np.int64)), g.op("Squeeze", [quads]), g.const("one_q", np.array(1, np.int64))])
+    chosen = g.op("Cast", [g.op("Equal", [g.op("Unsqueeze", [index, g.const("ax1", np.array([1], np.int64))]),
+                                          g.op("Unsqueeze", [cols, g.const("ax0", np.array([0], np.int64))])])], to=TensorProto.FLOAT)  # (w + 1, W)
+    keep = g.op("Sub", [g.const("one_w", np.array(1.0, np.float32)), weight])
+    return g.op("Concat", [g.op("Mul", [chosen, keep]), g.op("Mul", [chosen, weight])], axis=0)
 
 
 def _slot_candidates(g: GraphBuilder, slots: str, slot: str, rows: str, cols: str) -> str:
@@ -239,11 +254,13 @@ def _source_quads(g: GraphBuilder, quads: str, big: str) -> tuple[str, str]:
     return g.op("Cast", [quad], to=TensorProto.INT64), g.op("Sub", [position, quad])
 
 
-def _count_at_pixels(g: GraphBuilder, counts: str, labels: str, size: str, plan: DecodePlan) -> str:
-    """(B, 1, H, W) int64: counts[b, labels, cell(y, x)] with cell = (⌊y·h/H⌋, ⌊x·w/W⌋), the
-    nearest low-resolution cell (onnx Resize 'asymmetric' + 'floor', torch 'nearest')."""
-    low = g.op("Shape", [counts])  # (B, N, h, w)
-    h, w = (g.op("Slice", [low, g.const(f"l{i}", np.array([i], np.int64)), g.const(f"l{i + 1}", np.array([i + 1], np.int64))]) for i in (2, 3))
+def _at_pixels(g: GraphBuilder, table: str, labels: str, size: str) -> str:
+    """(B, 1, H, W) int64: table[b, labels, cell(y, x)] of a (B, N, h, w) int64 table, with cell =
+    (⌊y·h/H⌋, ⌊x·w/W⌋) the nearest low-resolution cell (onnx Resize 'asymmetric' + 'floor', torch
+    'nearest'); one GatherElements on the flattened table (onnxruntime's Gather copies one element
+    at a time and is about 8× slower here)."""
+    low = g.op("Shape", [table])  # (B, N, h, w)
+    h, w = _dim(g, low, 2), _dim(g, low, 3)
     big_h, big_w = _dim(g, size, 0), _dim(g, size, 1)
 
     def cells(small: str, big: str) -> str:
@@ -254,13 +271,26 @@ def _count_at_pixels(g: GraphBuilder, counts: str, labels: str, size: str, plan:
 
     rows = g.op("Unsqueeze", [g.op("Mul", [cells(h, big_h), w]), g.const("ax1", np.array([1], np.int64))])  # (H, 1)
     cell = g.op("Add", [rows, cells(w, big_w)])  # (H, W): index into the flattened h·w grid
-    per_class = g.op("Mul", [h, w])
-    index = g.op("Add", [g.op("Mul", [labels, per_class]), cell])  # (B, 1, H, W) into the (N·h·w) counts
-    batch = g.op("Slice", [low, g.const("c0", np.array([0], np.int64)), g.const("c1", np.array([1], np.int64))])
-    flat_counts = g.op("Reshape", [counts, g.op("Concat", [batch, g.const("minus1", np.array([-1], np.int64))], axis=0)])
-    flat_index = g.op("Reshape", [index, g.op("Concat", [batch, g.const("minus1b", np.array([-1], np.int64))], axis=0)])
-    picked = g.op("GatherElements", [flat_counts, flat_index], axis=1)  # (B, H·W)
-    return g.op("Cast", [g.op("Reshape", [picked, g.op("Shape", [labels])])], to=TensorProto.INT64)
+    index = g.op("Add", [g.op("Mul", [labels, g.op("Mul", [h, w])]), cell])  # (B, 1, H, W) into the (N·h·w) table
+    picked = g.op("GatherElements", [_batch_rows(g, table, low), _batch_rows(g, index, low)], axis=1)  # (B, H·W)
+    return g.op("Reshape", [picked, g.op("Shape", [labels])])
+
+
+def _batch_rows(g: GraphBuilder, x: str, shape: str) -> str:
+    """``x`` reshaped to (B, −1), B the first entry of ``shape``."""
+    return g.op("Reshape", [x, g.op("Concat", [_dim(g, shape, 0), g.const("minus1", np.array([-1], np.int64))], axis=0)])
+
+
+def _hierarchy_nodes(g: GraphBuilder, counts: str, plan: DecodePlan) -> str:
+    """(B, N, h, w) int64: per candidate c and cell, node_of[c, K_c] (−1 when K_c = 0), one
+    GatherElements of the flattened node_of table at c·(Dmax + 1) + K_c, at the output stride."""
+    first = g.const("row_start", (np.arange(plan.num_candidates, dtype=np.int64) * (plan.max_depth + 1)).reshape(1, -1, 1, 1))
+    index = g.op("Add", [g.op("Cast", [counts], to=TensorProto.INT64), first])
+    shape = g.op("Shape", [counts])
+    table = g.const("node_of", plan.node_of.reshape(1, -1))
+    batch = g.op("Concat", [_dim(g, shape, 0), g.const("one_i64", np.array([1], np.int64))], axis=0)
+    picked = g.op("GatherElements", [g.op("Expand", [table, batch]), _batch_rows(g, index, shape)], axis=1)
+    return g.op("Reshape", [picked, shape])
 
 
 def _qualifying_counts(g: GraphBuilder, path: str, plan: DecodePlan) -> str:

@@ -22,9 +22,15 @@ from topics.trainer.model import SegmentationNet
 
 
 def preprocess(image: Tensor) -> Tensor:
-    """(B, H, W, 3) uint8 RGB -> (B, 3, H, W) float32 normalised with the ImageNet statistics."""
-    mean = torch.from_numpy(IMAGENET_MEAN).view(1, 3, 1, 1)
-    std = torch.from_numpy(IMAGENET_STD).view(1, 3, 1, 1)
+    """(B, H, W, 3) uint8 RGB -> (B, 3, H, W) float32 normalised with the ImageNet statistics.
+
+    The statistics are broadcast as (1, 3, 1, W) rows, not (1, 3, 1, 1): in an INT8 copy
+    onnxruntime moves this normalisation to the channels-last layout of its integer convolutions,
+    where a (1, 1, 1, 3) operand makes its elementwise kernels step 3 values at a time (about 40×
+    slower); rows of W·3 values keep them vectorised in both layouts. The values are the same."""
+    width = image.shape[2]
+    mean = torch.from_numpy(IMAGENET_MEAN).view(1, 3, 1, 1).expand(1, 3, 1, width)
+    std = torch.from_numpy(IMAGENET_STD).view(1, 3, 1, 1).expand(1, 3, 1, width)
     return (image.permute(0, 3, 1, 2).float() / 255.0 - mean) / std
 
 

@@ -111,5 +111,12 @@ def test_restricted_argmax_graph_decides_as_the_trainer(candidates, low, size):
     scores = np.random.default_rng(candidates).normal(0, 3, (2, candidates, *low)).astype(np.float32)
     labels, best = restricted_session(candidates).run(None, {"scores": scores, "size": np.array(size, np.int64)})
     want_best, want_labels = quad_restricted_max(torch.from_numpy(scores), size)
-    np.testing.assert_array_equal(labels[:, 0], want_labels.numpy())
+    # the graph's MatMul rounds the horizontal blend in its own way: a label may differ only
+    # where both candidates' bilinear scores tie to within that rounding
+    full = torch.nn.functional.interpolate(torch.from_numpy(scores), size=size, mode="bilinear", align_corners=False)
+    chosen = full.gather(1, torch.from_numpy(labels)).numpy()[:, 0]
+    wanted = full.gather(1, want_labels[:, None]).numpy()[:, 0]
+    differ = labels[:, 0] != want_labels.numpy()
+    assert differ.mean() < 1e-4
+    np.testing.assert_allclose(chosen[differ], wanted[differ], atol=1e-5)
     np.testing.assert_allclose(best[:, 0], want_best.numpy(), atol=1e-5, rtol=1e-6)

@@ -14,7 +14,12 @@ metadata gives the previous hash), the graph unchanged; then the hash left out t
 measured differences (``topics.parity``'s ``max_*_diff``). Those are ONNX-vs-PyTorch rounding on the
 exporting CPU: an AVX-512 EPYC wrote other last bits than the machines the hashes came from, and
 ``ATEN_CPU_CAPABILITY=default`` others again, with every other byte equal. They are checked against
-the gate's limit instead.
+the gate's limit instead. Then the decision's horizontal blend became one MatMul and the
+hierarchy a low-resolution node table read by GatherElements (Gather copies one element at a
+time; issue 12), and the input normalisation's mean and std became (1, 3, 1, W) rows (an INT8
+copy runs it channels-last, where (1, 1, 1, 3) operands are about 40× slower), the rest of the body
+and the head unchanged; since the MatMul may round a tie between two slots otherwise than the
+trainer, the gate's measured agreements left the hash as well.
 """
 
 import hashlib
@@ -28,10 +33,10 @@ from topics.export.exporter import ExportConfig, export_checkpoint
 
 GOLDEN = Path(__file__).parents[1] / "fixtures" / "golden"
 EXPECTED = {
-    ("topics-14-1-step1.pt", None): "0698dc6df959f5644364621adb0749cba23deb84d63bd4ec646ec1de5bd567f7",
-    ("topics-14-1-step1.pt", (48, 80)): "8f4a3e322099385b124eacbf31fb9583f6d246c7927311b4d210f92ee8f66359",
-    ("finetune-14-1-step1.pt", None): "f2bbfb1919ef8fba40c81bd635473a51227b38cee31ad4076b0dc60406a4233b",
-    ("finetune-14-1-step1.pt", (48, 80)): "e108380f4a87c1e7c71080d7c539a2a5d3349d1cf20e8c70251e48eade6dadec",
+    ("topics-14-1-step1.pt", None): "5bb57b576b5db23f12b89be4ed8bbd3f65d93e6520a4395dbc17d560f4f09bc9",
+    ("topics-14-1-step1.pt", (48, 80)): "d93466122c73cac9d06a697e947d8e8e21b483c1a83e65549393c306eb18c1c5",
+    ("finetune-14-1-step1.pt", None): "e55cba62c902aaf61be5b78e9fa1af8d94bdd7f9fc796add9bf4fcc896355911",
+    ("finetune-14-1-step1.pt", (48, 80)): "37898b2508d8cdb84367986a56e8d0d58643e0177536dd5c779b0e4bc83713e9",
 }
 
 
@@ -46,6 +51,7 @@ def test_export_of_a_committed_checkpoint_is_byte_identical(checkpoint, static, 
     measured = json.loads(parity.value)
     assert measured.pop("max_logprob_diff") <= config.max_logprob_diff
     assert measured.pop("max_confidence_diff") <= config.max_logprob_diff  # |e^a - e^b| <= |a - b| for a, b <= 0
-    assert measured["label_agreement"] >= config.min_agreement
+    assert measured.pop("label_agreement") >= config.min_agreement
+    assert measured.pop("hierarchy_agreement") >= config.min_agreement
     parity.value = json.dumps(measured, sort_keys=True, separators=(",", ":"))
     assert hashlib.sha256(model.SerializeToString()).hexdigest() == EXPECTED[(checkpoint, static)]
