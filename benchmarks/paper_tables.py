@@ -3,7 +3,7 @@ per-step plots and a report on the paper's claims. One command; every run resume
 
     .venv/bin/python benchmarks/paper_tables.py --out runs/paper --quick            # about 3 minutes
     .venv/bin/python benchmarks/paper_tables.py --out runs/paper --jobs 2           # about 2 hours; rerun to resume
-    .venv/bin/python benchmarks/paper_tables.py --out runs/paper --jobs 2 --resume-from benchmarks/results/paper_rerun/results.json
+    .venv/bin/python benchmarks/paper_tables.py --out runs/paper --jobs 2 --resume-from benchmarks/results/paper/results.json
                                                                    # in a fresh checkout: only the runs that file lacks
     .venv/bin/python benchmarks/paper_tables.py --out runs/paper-mapillary --dataset mapillary --jobs 2   # Table II
 

@@ -20,6 +20,7 @@ from topics.trainer import poincare
 class NewClassInit(str, Enum):
     ORIGIN = "origin"  # offset at the origin, random normal (the TOPICS reference)
     PARENT = "parent"  # copy the parent node's hyperplane, with a small perturbation of the normal
+    IMPRINT = "imprint"  # origin here; the method then imprints the hyperplane from the step's data (topics.trainer.imprint)
 
 
 PARENT_INIT_NOISE = 0.1

@@ -40,6 +40,10 @@ def check_run_dir(out: Path, config: RunConfig) -> None:
     theirs = json.loads(record.read_text(encoding="utf-8"))
     theirs.get("schedule", {}).setdefault("precision", Precision.FP32.value)  # runs from before these settings
     theirs.get("model", {}).setdefault("size", ModelSize.BASE.value)
+    try:  # a record from before a newer setting takes that setting's default (the behaviour it had)
+        theirs = RunConfig.from_dict(theirs, str(record)).to_dict()
+    except ConfigError:
+        pass  # compared as recorded: the difference is reported below
     diff = first_difference(_result_settings(theirs), _result_settings(mine))
     if diff:
         raise ConfigError(f"{out} holds a run with another configuration ({diff}); resume with the same options or use a new --out")

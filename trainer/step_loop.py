@@ -117,9 +117,9 @@ def _train_and_evaluate(plan: RunPlan, index: int, out: Path, progress: Progress
     space, config = step.space, plan.config
     generator = torch.Generator().manual_seed(_step_seed(config, space.step))
     model, ctx = _build_step_model(plan, index, out, generator)
-    resume = _resume_state(out, index, plan, model)
     data = step_dataset(plan, index)
     plan.method.prepare(model, ctx, data)
+    resume = _resume_state(out, index, plan, model)  # after prepare: a resumed step keeps its trained weights
     settings = TrainSettings(step.epochs, config.schedule.batch_size, step.lr, config.optim.momentum,
                              config.optim.weight_decay, config.optim.poly_power, config.optim.grad_clip, config.seed,
                              config.schedule.loss_stride, config.schedule.precision)

@@ -80,6 +80,17 @@ def test_runs_from_before_the_setting_resume_as_fp32(tiny_synthetic, tiny_config
     train_run(tiny_config(schedule={"precision": "fp32"}), tiny_synthetic, run, 0, 0)
 
 
+def test_runs_from_before_a_method_option_resume_under_its_default(tiny_synthetic, tiny_config, tmp_path):
+    run = tmp_path / "run"
+    train_run(tiny_config(schedule={"precision": "fp32"}), tiny_synthetic, run, 0, 0)
+    record = json.loads((run / "run.json").read_text())
+    del record["method_options"]["imprint_rest_quantile"]
+    (run / "run.json").write_text(json.dumps(record))
+    train_run(tiny_config(schedule={"precision": "fp32"}), tiny_synthetic, run, 0, 0)
+    with pytest.raises(ConfigError, match="imprint_rest_quantile: 0.0 there, 0.5 here"):  # a real difference still stops it
+        train_run(tiny_config(schedule={"precision": "fp32"}, method_options={"imprint_rest_quantile": 0.5}), tiny_synthetic, run, 0, 0)
+
+
 def test_an_unknown_precision_is_a_config_error():
     with pytest.raises(ConfigError, match="bf16"):
         RunConfig.from_dict({"schedule": {"precision": "fp16"}})

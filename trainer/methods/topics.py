@@ -37,6 +37,7 @@ from topics.trainer.ablation_losses import flat_bce, margin_loss, path_bce, path
 from topics.trainer.decision import DecisionRule, pseudo_labels
 from topics.trainer.heads import HyperbolicHead, NewClassInit
 from topics.trainer.hierarchy_rules import HierarchyRules
+from topics.trainer.imprint import imprint_new_classes
 from topics.trainer.methods.base import Method, StepContext
 from topics.trainer.methods.flat_losses import channel_bce
 from topics.trainer.model import NetOutput, SegmentationNet
@@ -63,6 +64,8 @@ class TopicsOptions(HierarchyRules):
     pseudo_threshold: float = 0.5
     pseudo_label_rule: DecisionRule = DecisionRule.PATH_PRODUCT
     new_class_init: NewClassInit = NewClassInit.ORIGIN
+    imprint_images: int = 64  # images sampled for new_class_init = "imprint"
+    imprint_rest_quantile: float = 0.0  # the imprinted node starts negative on this share of other cells (0: the midpoint)
     hierarchical_loss: HierarchicalLoss = HierarchicalLoss.TREE_MIN
     margin_weight: float = 0.5
 
@@ -75,6 +78,10 @@ class TopicsOptions(HierarchyRules):
             raise ConfigError(f"method_options.relation_tau must be in (0, 10], got {self.relation_tau}")
         if not 0 < self.pseudo_threshold < 1:
             raise ConfigError(f"method_options.pseudo_threshold must be in (0, 1), got {self.pseudo_threshold}")
+        if not 0 <= self.imprint_rest_quantile < 1:
+            raise ConfigError(f"method_options.imprint_rest_quantile must be in [0, 1), got {self.imprint_rest_quantile}")
+        if self.imprint_images < 1:
+            raise ConfigError(f"method_options.imprint_images must be >= 1, got {self.imprint_images}")
         if self.relation_top_k < 1:
             raise ConfigError(f"method_options.relation_top_k must be >= 1, got {self.relation_top_k}")
         object.__setattr__(self, "new_class_init", NewClassInit(self.new_class_init))
@@ -102,6 +109,8 @@ class Topics(Method):
 
     def prepare(self, model: SegmentationNet, ctx: StepContext, data: Any) -> None:
         self.positives = None
+        if self.options.new_class_init is NewClassInit.IMPRINT and ctx.old_model is not None:
+            imprint_new_classes(model, data, ctx.step.new_classes, self.options.imprint_images, self.options.imprint_rest_quantile)
         head = ctx.old_model.head if ctx.old_model is not None else None
         if isinstance(head, HyperbolicHead) and self.options.relation_weight > 0:
             with torch.no_grad():
