@@ -232,8 +232,7 @@ def _slot_candidates(g: GraphBuilder, slots: str, slot: str, rows: str, cols: st
     quads_w = _dim(g, shape, 3)
     cell_of_pixel = g.op("Add", [g.op("Mul", [g.op("Unsqueeze", [rows, g.const("ax1", np.array([1], np.int64))]), quads_w]), cols])  # (H, W)
     index = g.op("Add", [g.op("Mul", [slot, g.op("Mul", [_dim(g, shape, 2), quads_w])]), cell_of_pixel])  # (B, 1, H, W)
-    flat = g.op("Concat", [_dim(g, shape, 0), g.const("minus1", np.array([-1], np.int64))], axis=0)
-    picked = g.op("GatherElements", [g.op("Reshape", [slots, flat]), g.op("Reshape", [index, flat])], axis=1)
+    picked = g.op("GatherElements", _batch_rows(g, shape, slots, index), axis=1)
     return g.op("Reshape", [picked, g.op("Shape", [slot])])
 
 
@@ -272,13 +271,14 @@ def _at_pixels(g: GraphBuilder, table: str, labels: str, size: str) -> str:
     rows = g.op("Unsqueeze", [g.op("Mul", [cells(h, big_h), w]), g.const("ax1", np.array([1], np.int64))])  # (H, 1)
     cell = g.op("Add", [rows, cells(w, big_w)])  # (H, W): index into the flattened h·w grid
     index = g.op("Add", [g.op("Mul", [labels, g.op("Mul", [h, w])]), cell])  # (B, 1, H, W) into the (N·h·w) table
-    picked = g.op("GatherElements", [_batch_rows(g, table, low), _batch_rows(g, index, low)], axis=1)  # (B, H·W)
+    picked = g.op("GatherElements", _batch_rows(g, low, table, index), axis=1)  # (B, H·W)
     return g.op("Reshape", [picked, g.op("Shape", [labels])])
 
 
-def _batch_rows(g: GraphBuilder, x: str, shape: str) -> str:
-    """``x`` reshaped to (B, −1), B the first entry of ``shape``."""
-    return g.op("Reshape", [x, g.op("Concat", [_dim(g, shape, 0), g.const("minus1", np.array([-1], np.int64))], axis=0)])
+def _batch_rows(g: GraphBuilder, shape: str, *tensors: str) -> list[str]:
+    """Each of ``tensors`` reshaped to (B, −1), B the first entry of ``shape``."""
+    rows = g.op("Concat", [_dim(g, shape, 0), g.const("minus1", np.array([-1], np.int64))], axis=0)
+    return [g.op("Reshape", [x, rows]) for x in tensors]
 
 
 def _hierarchy_nodes(g: GraphBuilder, counts: str, plan: DecodePlan) -> str:
@@ -289,7 +289,7 @@ def _hierarchy_nodes(g: GraphBuilder, counts: str, plan: DecodePlan) -> str:
     shape = g.op("Shape", [counts])
     table = g.const("node_of", plan.node_of.reshape(1, -1))
     batch = g.op("Concat", [_dim(g, shape, 0), g.const("one_i64", np.array([1], np.int64))], axis=0)
-    picked = g.op("GatherElements", [g.op("Expand", [table, batch]), _batch_rows(g, index, shape)], axis=1)
+    picked = g.op("GatherElements", [g.op("Expand", [table, batch]), *_batch_rows(g, shape, index)], axis=1)
     return g.op("Reshape", [picked, shape])
 
 

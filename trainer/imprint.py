@@ -100,7 +100,7 @@ def imprint_new_classes(model: SegmentationNet, data, new_classes: Sequence[int]
     without labelled cells there keeps its origin initialisation)."""
     u, labels = sampled_features(model, data, images)
     direction, split, pixels = class_splits(u, labels, new_classes, rest_quantile)
-    seen = [row for row in range(len(new_classes)) if pixels[row] > 0 and pixels[row] < len(labels)]
+    seen = [row for row in range(len(new_classes)) if direction[row].any()]  # class_splits leaves d = 0 where it cannot split
     if seen:
         imprint(model.head, [new_classes[row] for row in seen], direction[seen], split[seen])
     return len(seen)

@@ -19,7 +19,9 @@ hierarchy a low-resolution node table read by GatherElements (Gather copies one 
 time; issue 12), and the input normalisation's mean and std became (1, 3, 1, W) rows (an INT8
 copy runs it channels-last, where (1, 1, 1, 3) operands are about 40× slower), the rest of the body
 and the head unchanged; since the MatMul may round a tie between two slots otherwise than the
-trainer, the gate's measured agreements left the hash as well.
+trainer, the gate's measured agreements left the hash as well. Then the two per-pixel lookups
+shared one (B, −1) reshape helper, which renamed and reordered a few shape nodes, the computation
+unchanged.
 """
 
 import hashlib
@@ -33,10 +35,10 @@ from topics.export.exporter import ExportConfig, export_checkpoint
 
 GOLDEN = Path(__file__).parents[1] / "fixtures" / "golden"
 EXPECTED = {
-    ("topics-14-1-step1.pt", None): "5bb57b576b5db23f12b89be4ed8bbd3f65d93e6520a4395dbc17d560f4f09bc9",
-    ("topics-14-1-step1.pt", (48, 80)): "d93466122c73cac9d06a697e947d8e8e21b483c1a83e65549393c306eb18c1c5",
-    ("finetune-14-1-step1.pt", None): "e55cba62c902aaf61be5b78e9fa1af8d94bdd7f9fc796add9bf4fcc896355911",
-    ("finetune-14-1-step1.pt", (48, 80)): "37898b2508d8cdb84367986a56e8d0d58643e0177536dd5c779b0e4bc83713e9",
+    ("topics-14-1-step1.pt", None): "9da52dbb963f933494abcaed613dbcfa0417256a69bf3cec45d99e67cfba6289",
+    ("topics-14-1-step1.pt", (48, 80)): "3324696e6fb50e9a2c8fa12eea7501b0ab1307116313795fc99103053ce3efc1",
+    ("finetune-14-1-step1.pt", None): "a70d2a97d1b7380d2722f2cb90b6760b10a3eacf9f54931b5d95fa5c5d1fed0e",
+    ("finetune-14-1-step1.pt", (48, 80)): "48e2a25f1707c15cd04896d1bfbde4389f2097371c11313c4e4b959155cff798",
 }
 
 

@@ -71,22 +71,22 @@ def test_a_run_on_a_cpu_without_bf16_trains_in_fp32_and_records_it(tiny_syntheti
     train_run(tiny_config(schedule={"precision": "fp32"}), tiny_synthetic, run, 0, 0)  # naming it resumes
 
 
-def test_runs_from_before_the_setting_resume_as_fp32(tiny_synthetic, tiny_config, tmp_path):
-    run = tmp_path / "run"
+def resume_a_run_recorded_without(section: str, key: str, tiny_synthetic, tiny_config, run) -> None:
+    """Train a run, drop ``section.key`` from its record (a run from before that setting), resume it."""
     train_run(tiny_config(schedule={"precision": "fp32"}), tiny_synthetic, run, 0, 0)
     record = json.loads((run / "run.json").read_text())
-    del record["schedule"]["precision"]
+    del record[section][key]
     (run / "run.json").write_text(json.dumps(record))
     train_run(tiny_config(schedule={"precision": "fp32"}), tiny_synthetic, run, 0, 0)
+
+
+def test_runs_from_before_the_setting_resume_as_fp32(tiny_synthetic, tiny_config, tmp_path):
+    resume_a_run_recorded_without("schedule", "precision", tiny_synthetic, tiny_config, tmp_path / "run")
 
 
 def test_runs_from_before_a_method_option_resume_under_its_default(tiny_synthetic, tiny_config, tmp_path):
     run = tmp_path / "run"
-    train_run(tiny_config(schedule={"precision": "fp32"}), tiny_synthetic, run, 0, 0)
-    record = json.loads((run / "run.json").read_text())
-    del record["method_options"]["imprint_rest_quantile"]
-    (run / "run.json").write_text(json.dumps(record))
-    train_run(tiny_config(schedule={"precision": "fp32"}), tiny_synthetic, run, 0, 0)
+    resume_a_run_recorded_without("method_options", "imprint_rest_quantile", tiny_synthetic, tiny_config, run)
     with pytest.raises(ConfigError, match="imprint_rest_quantile: 0.0 there, 0.5 here"):  # a real difference still stops it
         train_run(tiny_config(schedule={"precision": "fp32"}, method_options={"imprint_rest_quantile": 0.5}), tiny_synthetic, run, 0, 0)
 
