@@ -55,16 +55,16 @@ def sampled_features(model: SegmentationNet, data, images: int) -> tuple[Tensor,
     return torch.cat(features), torch.cat(labels)
 
 
-def class_splits(u: Tensor, labels: Tensor, classes: Sequence[int], rest_quantile: float = 0.0) -> tuple[Tensor, Tensor, Tensor]:
-    """(direction (K, D), split (K,), pixels (K,)) float64 per class of ``classes``: d and t of the
-    module docstring from the cells ``u`` (N, D) labelled ``labels``, t raised to the
-    ``rest_quantile`` q of ⟨u, d⟩ over the other cells where that is larger, so that the node
-    starts negative on a share ≥ q of them (q = 0: the midpoint, which is always larger)."""
+def class_splits(u: Tensor, labels: Tensor, classes: Sequence[int], rest_quantile: float = 0.0) -> tuple[Tensor, Tensor]:
+    """(direction (K, D), split (K,)) float64 per class of ``classes``: d and t of the module
+    docstring from the cells ``u`` (N, D) labelled ``labels``, t raised to the ``rest_quantile`` q
+    of ⟨u, d⟩ over the other cells where that is larger, so that the node starts negative on a
+    share ≥ q of them (q = 0: the midpoint, which is always larger); d = 0 for a class with no
+    cell, or no other cell, to split."""
     u = u.double()
-    directions, splits, pixels = [], [], []
+    directions, splits = [], []
     for k in classes:
         mine = labels == k
-        pixels.append(float(mine.sum()))
         if not mine.any() or mine.all():
             directions.append(torch.zeros(u.shape[1], dtype=torch.float64))
             splits.append(0.0)
@@ -76,7 +76,7 @@ def class_splits(u: Tensor, labels: Tensor, classes: Sequence[int], rest_quantil
         t = max(t, float(torch.quantile(u[~mine] @ d, rest_quantile)))
         directions.append(d)
         splits.append(t)
-    return torch.stack(directions), torch.tensor(splits, dtype=torch.float64), torch.tensor(pixels, dtype=torch.float64)
+    return torch.stack(directions), torch.tensor(splits, dtype=torch.float64)
 
 
 @torch.no_grad()
@@ -99,8 +99,8 @@ def imprint_new_classes(model: SegmentationNet, data, new_classes: Sequence[int]
     """Imprint every new class seen in the sampled images; returns how many were imprinted (a class
     without labelled cells there keeps its origin initialisation)."""
     u, labels = sampled_features(model, data, images)
-    direction, split, pixels = class_splits(u, labels, new_classes, rest_quantile)
-    seen = [row for row in range(len(new_classes)) if direction[row].any()]  # class_splits leaves d = 0 where it cannot split
+    direction, split = class_splits(u, labels, new_classes, rest_quantile)
+    seen = [row for row in range(len(new_classes)) if direction[row].any()]
     if seen:
         imprint(model.head, [new_classes[row] for row in seen], direction[seen], split[seen])
     return len(seen)

@@ -68,14 +68,14 @@ def test_split_is_the_midpoint_of_the_means_or_the_rest_quantile_where_larger():
     d = torch.tensor([1.0, 0.0])
     u = torch.tensor([[4.0, 1.0], [6.0, -1.0], [0.0, 3.0], [1.0, -3.0], [2.0, 0.0], [-3.0, 0.0]])
     labels = torch.tensor([7, 7, 0, 0, 0, 0])
-    direction, split, pixels = class_splits(u, labels, [7, 9], rest_quantile=0.0)
+    direction, split = class_splits(u, labels, [7, 9], rest_quantile=0.0)
     torch.testing.assert_close(direction[0], d.double())
     assert split[0] == pytest.approx((5.0 + 0.0) / 2)  # means 5 and 0 along d
-    assert pixels.tolist() == [2.0, 0.0]  # class 9 has no cell: nothing to imprint
-    _, high, _ = class_splits(u, labels, [7], rest_quantile=0.99)
+    assert not direction[1].any()  # class 9 has no cell: nothing to imprint
+    _, high = class_splits(u, labels, [7], rest_quantile=0.99)
     assert high[0] == pytest.approx(2.5)  # the rest's 0.99-quantile along d (1.94) is below the midpoint
     far = torch.cat([u, torch.tensor([[4.5, 0.0]])])
-    _, raised, _ = class_splits(far, torch.cat([labels, torch.tensor([0])]), [7], rest_quantile=0.99)
+    _, raised = class_splits(far, torch.cat([labels, torch.tensor([0])]), [7], rest_quantile=0.99)
     assert raised[0] == pytest.approx(4.4)  # now the quantile (rest at -3, 0, 1, 2, 4.5), above the midpoint 2.95
 
 
