@@ -38,7 +38,7 @@ def one_op_model(build, shape: tuple[int, ...]) -> bytes:
 
 VARIANTS = {
     "Asinh (one op)": (lambda g, x: g.op("Asinh", [x]), np.arcsinh),
-    "asinh (exported: Abs, Min, Mul, Add, Sqrt, Log, Sign)": (asinh, np.arcsinh),
+    "asinh (exported: Clip, Abs, Mul, Add, Sqrt, Log, Div)": (asinh, np.arcsinh),
     "log σ with Softplus": (lambda g, x: g.op("Sub", [g.op("Min", [x, g.const("zero", np.array(0.0, np.float32))]),
                                                       g.op("Softplus", [g.op("Neg", [g.op("Abs", [x])])])]), lambda v: -np.logaddexp(0, -v)),
     "log σ (exported: Exp, Add, Log)": (lambda g, x: log_sigmoids(g, x, with_negative=False)[0], lambda v: -np.logaddexp(0, -v)),

@@ -50,6 +50,33 @@ class DecodePlan:
 
 
     @property
+    def levels(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Per depth d = 1 … Dmax: the depth-d nodes (n_d,) int64 and each one's parent as an index
+        into the depth-(d − 1) nodes (−1 at depth 1): the order in which path sums and products are
+        built one level at a time, v's from its parent's."""
+        depth = self.path.sum(axis=1).astype(np.int64)
+        by_depth = [np.flatnonzero(depth == d) for d in range(1, self.max_depth + 1)]
+        levels = []
+        for d, nodes in enumerate(by_depth):
+            if d == 0:
+                levels.append((nodes, np.full(len(nodes), -1, np.int64)))
+                continue
+            above = {int(n): i for i, n in enumerate(by_depth[d - 1])}
+            parents = [next(above[int(a)] for a in np.flatnonzero(self.path[v]) if int(a) in above) for v in nodes]
+            levels.append((nodes, np.array(parents, np.int64)))
+        return levels
+
+    @property
+    def candidate_positions(self) -> np.ndarray:
+        """(N,) int64: each candidate's node in the level order of ``levels`` (the depth-1 nodes,
+        then the depth-2 nodes, …)."""
+        order = np.concatenate([nodes for nodes, _ in self.levels])
+        position = np.empty(self.num_channels, np.int64)
+        position[order] = np.arange(len(order))
+        depth = self.on_path.sum(axis=1).astype(np.int64)
+        return position[self.node_of[np.arange(self.num_candidates), depth]]
+
+    @property
     def path_sum_decode(self) -> np.ndarray:
         """(N, C): the candidates' ancestor rows, the path-sum rule's weights."""
         return np.ascontiguousarray(self.decode[:, : self.num_channels])

@@ -72,7 +72,7 @@ def build_onnx(model: SegmentationNet, space: ProtocolStep, plan: DecodePlan, st
     """Body + folded head + decision as one model (outputs labels, confidence, hierarchy).
 
     Node name prefixes mark the stages: preprocess/, backbone/, decoder/, head/ (the folded MLR),
-    hierarchy/ (log-space decision at the output stride), output/ (upsampling and per-pixel maps).
+    hierarchy/ (candidate scores and hierarchy nodes at the output stride), output/ (upsampling and per-pixel maps).
     """
     proto = export_body(model, static_size)
     graph = proto.graph

@@ -5,17 +5,18 @@ constants precomputed in float64, a_k = B_k·r_k (the transported normal), W_k =
 2c·π_k·p_k, π_k = ⟨p_k, â_k⟩, B_k = 1 − c‖p_k‖², feature scale e, logit scale L and norm limit R
 (the ball projection, or a smaller clipping radius), the logits are
 
-    n = ‖f‖, f' = f·min(1, (R/e)/n), n' = min(n, R/e), z = (√c·e)·n', t = tanh(z), x' = f'·t/z,
-    c s = t², ζ = (2L‖a‖/√c) · asinh( 2√c (Conv1x1(x', e·W) − π(1 + c s)) / ((1 − c s)·B) ),
+    n = ‖f‖, m = min(1, (R/e)/n), z = (√c·e)·n·m, t = tanh(z), c s = t²,
+    ζ = (2L‖a‖/√c) · asinh( Conv1x1(f, 2√c·e·W/B) · (m·t/z)/(1 − c s) − (2√c·π/B)·(1 + c s)/(1 − c s) ),
 
-one 1×1 convolution plus elementwise ops: x = e·x' is the ball point of u = e·f, and both scales
-live in constants (R/e, √c·e, e·W, 2L‖a‖/√c), so they add no op. The Euclidean head is one 1×1 convolution with bias.
-The decision (``decode_plan``) adds log σ(z) = Min(z, 0) − log(1 + exp(−|z|)) (onnxruntime's Sigmoid
-underflows to 0, so Log(Sigmoid) would give −inf), two 1×1 convolutions with fixed 0/1 weights
-(candidates — on the log-sigmoids, or on the raw logits for the path-sum rule — and node paths),
-the hierarchy count, and the quad-restricted argmax at the input size (``restricted_argmax``,
-the graph form of ``topics.trainer.decision.quad_restricted_max``). Only standard-domain ops are
-used: no Einsum, no loops over classes.
+one 1×1 convolution plus elementwise ops: the ball point of e·f is x = e·f·m·t/z, and its per-cell
+factors pass the (linear) convolution, so the scales and B live in constants and add no op. The
+Euclidean head is one 1×1 convolution with bias. The decision (``decode_plan``) adds the candidate
+scores (path sums of the logits built level by level, or under path-product one 1×1 convolution of
+log σ(±z) = Min(±z, 0) − log(1 + exp(−|z|)); onnxruntime's Sigmoid underflows to 0, so
+Log(Sigmoid) would give −inf), the hierarchy (path products of σ and counts of sure nodes, also
+level by level), and the quad-restricted argmax at the input size (``restricted_argmax``, the graph
+form of ``topics.trainer.decision.quad_restricted_max``). Only standard-domain ops are used: no
+Einsum, no loops over classes.
 """
 
 from __future__ import annotations
@@ -91,38 +92,50 @@ def _col(values: np.ndarray) -> np.ndarray:
 
 def hyperbolic_head(g: GraphBuilder, f: str, offsets: np.ndarray, normals: np.ndarray, c: float, radius: float,
                     feature_scale: float = 1.0, logit_scale: float = 1.0) -> str:
-    """Append the folded Poincaré MLR; returns the logits (B, K, h, w). ``radius`` limits ‖e·f‖."""
+    """Append the folded Poincaré MLR; returns the logits (B, K, h, w). ``radius`` limits ‖e·f‖.
+
+    The convolution is linear, so the per-cell factor of x/e = f·m·t/z and the per-cell
+    1/(1 − c s) move past it, and the per-node 2√c/B into its weights: the argument is
+    Conv1x1(f, 2√c·e·W/B)·u − (2√c·π/B)·v with u = m·t/(z·(1 − c s)) and v = (1 + c s)/(1 − c s)
+    per cell (B, 1, h, w), three elementwise ops on the (B, K, h, w) maps instead of five."""
     k = hyperbolic_constants(offsets, normals, c)
     sqrt_c, e = math.sqrt(c), float(feature_scale)
     norm = g.op("ReduceL2", [f, g.const("axes", np.array([1], np.int64))], keepdims=1)
     one = g.const("one", np.array(1.0, np.float32))
     safe = g.op("Max", [norm, g.const("eps", np.array(EPS, np.float32))])
     scale = g.op("Min", [g.op("Div", [g.const("radius", np.array(radius / e, np.float32)), safe]), one])
-    clipped = g.op("Mul", [f, scale])
     z = g.op("Mul", [g.op("Mul", [safe, scale]), g.const("sqrt_c", np.array(sqrt_c * e, np.float32))])
     t = g.op("Tanh", [z])
-    x = g.op("Mul", [clipped, g.op("Div", [t, z])])
     cs = g.op("Mul", [t, t])
-    y = g.op("Conv", [x, g.const("W", (e * k["W"]).astype(np.float32)[:, :, None, None])])
-    numerator = g.op("Sub", [y, g.op("Mul", [g.const("pi", _col(k["pi"])), g.op("Add", [cs, one])])])
-    denominator = g.op("Mul", [g.op("Sub", [one, cs]), g.const("B", _col(k["B"]))])
-    argument = g.op("Div", [g.op("Mul", [numerator, g.const("two_sqrt_c", np.array(2 * sqrt_c, np.float32))]), denominator])
+    inverse = g.op("Div", [one, g.op("Sub", [one, cs])])  # 1 / (1 − c s)
+    u = g.op("Mul", [g.op("Mul", [scale, g.op("Div", [t, z])]), inverse])
+    v = g.op("Mul", [g.op("Add", [cs, one]), inverse])
+    per_node = 2.0 * sqrt_c / k["B"]
+    y = g.op("Conv", [f, g.const("W", (e * per_node[:, None] * k["W"]).astype(np.float32)[:, :, None, None])])
+    argument = g.op("Sub", [g.op("Mul", [y, u]), g.op("Mul", [g.const("pi", _col(per_node * k["pi"])), v])])
     return g.op("Mul", [asinh(g, argument), g.const("scale", _col(2 * float(logit_scale) * k["a_norm"] / sqrt_c))])
 
 
 ASINH_LIMIT = 1e18
-"""|x| is clamped here before squaring (float32 x² overflows near 1.8e19): asinh(1e18) ≈ 42.1."""
+"""x is clamped to ±this before squaring (float32 x² overflows near 1.8e19): asinh(1e18) ≈ 42.1."""
+
+SIGN_FLOOR = 1e-30
+"""Added to |x| in sign(x) = x / (|x| + floor): exactly ±1 from |x| ≈ 1e-23 up, and 0 at 0."""
 
 
 def asinh(g: GraphBuilder, x: str) -> str:
-    """asinh(x) = sign(x) · log(a + √(a² + 1)), a = min(|x|, ASINH_LIMIT), elementwise.
+    """asinh(x) = log(a + √(a² + 1)) · x'/(a + 1e-30), x' = clip(x, ±ASINH_LIMIT), a = |x'|, elementwise.
 
-    onnxruntime's Asinh kernel is a scalar loop, about 4.5× slower than these vectorised ops; the
-    head runs it on every node at every cell, so it grows with the class count.
+    onnxruntime's Asinh kernel is a scalar loop, about 4.5× slower than these vectorised ops, and
+    its Sign about 6× slower than a Div; the head runs this on every node at every cell, so it grows
+    with the class count.
     """
-    a = g.op("Min", [g.op("Abs", [x]), g.const("asinh_limit", np.array(ASINH_LIMIT, np.float32))])
+    limit = ASINH_LIMIT
+    clipped = g.op("Clip", [x, g.const("asinh_low", np.array(-limit, np.float32)), g.const("asinh_high", np.array(limit, np.float32))])
+    a = g.op("Abs", [clipped])
     root = g.op("Sqrt", [g.op("Add", [g.op("Mul", [a, a]), g.const("asinh_one", np.array(1.0, np.float32))])])
-    return g.op("Mul", [g.op("Log", [g.op("Add", [a, root])]), g.op("Sign", [x])])
+    sign = g.op("Div", [clipped, g.op("Add", [a, g.const("sign_floor", np.array(SIGN_FLOOR, np.float32))])])
+    return g.op("Mul", [g.op("Log", [g.op("Add", [a, root])]), sign])
 
 
 def euclidean_head(g: GraphBuilder, f: str, weight: np.ndarray, bias: np.ndarray) -> str:
@@ -145,72 +158,141 @@ def log_sigmoids(g: GraphBuilder, z: str, *, with_negative: bool = True) -> tupl
 
 def decision(hier: GraphBuilder, g: GraphBuilder, logits: str, image: str, plan: DecodePlan,
              static_size: tuple[int, int] | None) -> dict[str, str]:
-    """Append the decision: the log-space hierarchy at the output stride (nodes of ``hier``), then
-    the restricted upsampling + argmax and the per-pixel outputs (nodes of ``g``); returns the
-    output names.
+    """Append the decision: the hierarchy at the output stride (nodes of ``hier``), then the
+    restricted upsampling + argmax and the per-pixel outputs (nodes of ``g``); returns the output
+    names.
 
-    Only each quad's 7 slots are upsampled; the hierarchy node of the chosen candidate is read
-    from a low-resolution table of every candidate's node at the pixel's nearest cell, one
-    GatherElements per pixel.
+    Path sums (the path-sum rule's scores) and path products of σ (the hierarchy) are built one
+    tree level at a time (``_Tree``): the logits are gathered once into level order and split by
+    depth, and each node's value comes from its parent's by a Gather along the node axis
+    (contiguous blocks), so the work grows with the nodes, not with nodes × candidates as 0/1
+    convolutions would. Only each quad's 7 slots are upsampled; the hierarchy node of the chosen
+    candidate is read from a low-resolution table of every candidate's node at the pixel's nearest
+    cell, one GatherElements per pixel.
     """
-    path_sum = plan.rule is DecisionRule.PATH_SUM
-    positive, negative = log_sigmoids(hier, logits, with_negative=not path_sum)  # log σ(−z) only feeds path-product
-    if path_sum:
-        scores = hier.op("Conv", [logits, hier.const("decode", plan.path_sum_decode[:, :, None, None])], output=SCORES)
+    tree = _Tree(hier, plan)
+    ordered = hier.op("Gather", [logits, hier.const("level_order", np.concatenate([nodes for nodes, _ in plan.levels]))], axis=1)
+    if plan.rule is DecisionRule.PATH_SUM:
+        sums = tree.down(ordered, lambda own, parent: hier.op("Add", [own, parent]))
+        scores = hier.op("Gather", [sums, tree.candidates], axis=1, output=SCORES)
     else:
-        both = hier.op("Concat", [positive, negative], axis=1)
+        both = hier.op("Concat", list(log_sigmoids(hier, logits)), axis=1)
         scores = hier.op("Conv", [both, hier.const("decode", plan.decode[:, :, None, None])], output=SCORES)
-    path = hier.op("Conv", [positive, hier.const("path", plan.path[:, :, None, None])])
-    nodes = _hierarchy_nodes(hier, _qualifying_counts(hier, path, plan), plan)
+    nodes = _hierarchy_nodes(hier, ordered, plan, tree)
     size = _output_size(g, image, static_size)
-    labels, best = restricted_argmax(g, scores, size, plan.num_candidates)  # (B, 1, H, W) each
-    hierarchy = _at_pixels(g, nodes, labels, size)
-    squeeze = g.const("squeeze_axis", np.array([1], np.int64))
+    labels, best = restricted_argmax(g, scores, size, plan.num_candidates, labels="labels")  # (B, H, W) each
     return {
-        "labels": g.op("Squeeze", [labels, squeeze], output="labels"),
-        "confidence": g.op("Squeeze", [g.op("Sigmoid" if plan.rule is DecisionRule.PATH_SUM else "Exp", [best]), squeeze],
-                           output="confidence"),
-        "hierarchy": g.op("Squeeze", [hierarchy, squeeze], output="hierarchy"),
+        "labels": labels,
+        "confidence": g.op("Sigmoid" if plan.rule is DecisionRule.PATH_SUM else "Exp", [best], output="confidence"),
+        "hierarchy": _at_pixels(g, nodes, labels, size, output="hierarchy"),
         "scores": scores,
     }
 
 
-def restricted_argmax(g: GraphBuilder, scores: str, size: str, candidates: int) -> tuple[str, str]:
-    """(B, N, h, w) scores, ``size`` = (H, W) int64 -> (label (B, 1, H, W) int64, its bilinear score
-    (B, 1, H, W)): ``quad_restricted_max`` in standard ops.
+class _Tree:
+    """The step's tree as graph constants, for values in level order (``DecodePlan.levels``: the
+    depth-1 nodes, then the depth-2 nodes, …) along axis 1 of (B, C, h, w) maps."""
 
-    Edge Pad, the 4 corner Slices of every quad, ArgMax of each and TopK(3) of their sum give the
-    quad's 7 slots and, by GatherElements, the slots' 4 corner scores; then the horizontal blend
-    at (2(h + 1), W) as one MatMul (``_column_blend``), the vertical difference at the quads' rows,
-    a row Gather and the vertical blend at (H, W), ArgMax over the 7 slots, and one GatherElements of
-    the slot's candidate. Only the 7 slots reach full resolution. The MatMul rounds the horizontal blend differently from the
-    trainer's a + (b − a)·f (in the last bit), so labels can differ from ``quad_restricted_max``
-    where two slots tie to within that rounding."""
-    padded = g.op("Pad", [scores, g.const("pads", np.array([0, 0, 1, 1, 0, 0, 1, 1], np.int64))], mode="edge")
+    def __init__(self, g: GraphBuilder, plan: DecodePlan) -> None:
+        self.g = g
+        self.sizes = [len(nodes) for nodes, _ in plan.levels]
+        self.parents = [g.const(f"parents{d}", parents) for d, (_, parents) in enumerate(plan.levels[1:], 2)]
+        self.candidates = g.const("candidate_positions", plan.candidate_positions)
+
+    def down(self, values: str, combine) -> str:
+        """Each level's values combined with its parents' results, top down: at depth 1 the values,
+        below ``combine(own, parent's result)`` (a Gather of the level above along the node axis)."""
+        if len(self.sizes) == 1:
+            return values
+        levels = [f"{self.g.prefix}/level_{len(self.g.nodes)}_{d}" for d in range(len(self.sizes))]
+        self.g.nodes.append(helper.make_node("Split", [values, self.g.const("level_sizes", np.array(self.sizes, np.int64))], levels,
+                                             name=f"{self.g.prefix}/Split_{len(self.g.nodes)}", axis=1))
+        done = [levels[0]]
+        for own, parents in zip(levels[1:], self.parents):
+            done.append(combine(own, self.g.op("Gather", [done[-1], parents], axis=1)))
+        return self.g.op("Concat", done, axis=1)
+
+
+def _hierarchy_nodes(g: GraphBuilder, ordered: str, plan: DecodePlan, tree: _Tree) -> str:
+    """(B, N, h, w) int64: per candidate c and cell, node_of[c, K_c] (−1 when K_c = 0), K_c the
+    number of nodes of c's path whose path product of σ is ≥ τ, from the logits in level order.
+    The products Π σ(z) and then the counts are built level by level (Sigmoid is one vectorised op
+    where log σ needs a scalar Log); the node is one GatherElements of the flattened node_of table
+    at c·(Dmax + 1) + K_c. Products never grow with depth (σ ≤ 1, and a float32 product by σ ≤ 1
+    never rounds up), so the K_c sure nodes are the first ones of the path."""
+    products = tree.down(g.op("Sigmoid", [ordered]), lambda own, parent: g.op("Mul", [own, parent]))
+    sure = g.op("Cast", [g.op("GreaterOrEqual", [products, g.const("tau", np.array(plan.threshold, np.float32))])], to=TensorProto.FLOAT)
+    counts = g.op("Gather", [tree.down(sure, lambda own, parent: g.op("Add", [own, parent])), tree.candidates], axis=1)
+    first = g.const("row_start", (np.arange(plan.num_candidates, dtype=np.int64) * (plan.max_depth + 1)).reshape(1, -1, 1, 1))
+    index = g.op("Add", [g.op("Cast", [counts], to=TensorProto.INT64), first])
+    shape = g.op("Shape", [counts])
+    table = g.const("node_of", plan.node_of.reshape(1, -1))
+    batch = g.op("Concat", [_dim(g, shape, 0), g.const("one_i64", np.array([1], np.int64))], axis=0)
+    picked = g.op("GatherElements", [g.op("Expand", [table, batch]), *_batch_rows(g, shape, index)], axis=1)
+    return g.op("Reshape", [picked, shape])
+
+
+def restricted_argmax(g: GraphBuilder, scores: str, size: str, candidates: int, labels: str | None = None) -> tuple[str, str]:
+    """(B, N, h, w) scores, ``size`` = (H, W) int64 -> (label (B, H, W) int64, named ``labels``, and
+    its bilinear score (B, H, W)): ``quad_restricted_max`` in standard ops.
+
+    At the output stride: the edge-padded scores, their 2×2 means (AveragePool) and TopK(3) of
+    those (channels-last), and one ArgMax per cell, edge-padded and sliced to the quads' 4 corners, give the quad's
+    7 slots; two GatherElements on the flattened padded scores read the slots' 4 corner scores as
+    [tl | tr] and [bl | br]. Then the horizontal blend at (h + 1, W) of each as one MatMul
+    (``_column_blend``), the vertical difference at the quads' rows, a row Gather and the vertical
+    blend at (H, W), ArgMax over the 7 slots, and one GatherElements of the slot's candidate. Only
+    the 7 slots reach full resolution. The MatMul and the pooled mean round otherwise than the
+    trainer's a + (b − a)·f and corner sums (in the last bit), so labels can differ from
+    ``quad_restricted_max`` where two candidates tie to within that rounding."""
+    edge = g.const("pads", np.array([0, 0, 1, 1, 0, 0, 1, 1], np.int64))
+    padded = g.op("Pad", [scores, edge], mode="edge")  # (B, N, h + 2, w + 2)
+    mean = g.op("AveragePool", [padded], kernel_shape=[2, 2], strides=[1, 1])  # (B, N, h + 1, w + 1): the quads' means
+    top = f"{g.prefix}/top_by_mean"  # TopK's second output; GraphBuilder.op makes one output
+    # along the last, contiguous axis: onnxruntime's TopK across the channel axis is about 2× slower than Transpose + TopK
+    g.nodes.append(helper.make_node("TopK", [g.op("Transpose", [mean], perm=[0, 2, 3, 1]),
+                                             g.const("k", np.array([min(QUAD_SLOTS_BY_MEAN, candidates)], np.int64))],
+                                    [f"{g.prefix}/top_by_mean_values", top], name=f"{g.prefix}/TopK", axis=3))
+    by_mean = g.op("Transpose", [top], perm=[0, 3, 1, 2])  # (B, 3, h + 1, w + 1)
+    cell_best = g.op("Pad", [g.op("ArgMax", [scores], axis=1, keepdims=1), edge], mode="edge")  # (B, 1, h + 2, w + 2)
     axes = g.const("axes", np.array([2, 3], np.int64))
-    corners = [g.op("Slice", [padded, g.const(f"start{a}{b}", np.array([a, b], np.int64)),
+    corners = [g.op("Slice", [cell_best, g.const(f"start{a}{b}", np.array([a, b], np.int64)),
                               g.const(f"end{a}{b}", np.array([END if a else -1, END if b else -1], np.int64)), axes])
-               for a in (0, 1) for b in (0, 1)]  # tl, tr, bl, br: (B, N, h + 1, w + 1)
-    total = g.op("Add", [g.op("Add", [corners[0], corners[1]]), g.op("Add", [corners[2], corners[3]])])
-    by_mean = f"{g.prefix}/top_by_mean"  # TopK's second output; GraphBuilder.op makes one output
-    g.nodes.append(helper.make_node("TopK", [total, g.const("k", np.array([min(QUAD_SLOTS_BY_MEAN, candidates)], np.int64))],
-                                    [f"{g.prefix}/top_by_mean_values", by_mean], name=f"{g.prefix}/TopK", axis=1))
-    slots = g.op("Concat", [*(g.op("ArgMax", [c], axis=1, keepdims=1) for c in corners), by_mean], axis=1)  # (B, K, h + 1, w + 1)
-    values = [g.op("GatherElements", [c, slots], axis=1) for c in corners]
+               for a in (0, 1) for b in (0, 1)]  # tl, tr, bl, br: (B, 1, h + 1, w + 1)
+    slots = g.op("Concat", [*corners, by_mean], axis=1)  # (B, K, h + 1, w + 1)
     quads = g.op("Shape", [slots])
     (rows, row_weight), (cols, col_weight) = (_source_quads(g, _dim(g, quads, axis), _dim(g, size, axis - 2)) for axis in (2, 3))
     quad_rows = _dim(g, quads, 2)
-    left = g.op("Concat", [values[0], values[2]], axis=2)  # (B, K, 2(h + 1), w + 1): top rows, then bottom rows
-    right = g.op("Concat", [values[1], values[3]], axis=2)
-    across = g.op("MatMul", [g.op("Concat", [left, right], axis=3), _column_blend(g, cols, col_weight, _dim(g, quads, 3))])
-    two = g.const("axis2", np.array([2], np.int64))
-    top = g.op("Slice", [across, g.const("zero_row", np.array([0], np.int64)), quad_rows, two])  # (B, K, h + 1, W)
-    rise = g.op("Sub", [g.op("Slice", [across, quad_rows, g.const("end_row", np.array([END], np.int64)), two]), top])  # bottom − top
+    blend = _column_blend(g, cols, col_weight, _dim(g, quads, 3))
+    pairs = g.op("Concat", [g.const("minus1", np.array([-1], np.int64)), g.op("Mul", [_dim(g, quads, 3), g.const("two_i", np.array([2], np.int64))])], axis=0)
+    rows_at_w = g.op("Concat", [_dim(g, quads, 0), _dim(g, quads, 1), quad_rows, _dim(g, size, 1)], axis=0)  # (B, K, h + 1, W)
+    top, bottom = (g.op("Reshape", [g.op("MatMul", [g.op("Reshape", [corners, pairs]), blend]), rows_at_w])  # one (B·K·(h + 1), W) product each
+                   for corners in _corner_pairs(g, padded, slots, quads))
+    rise = g.op("Sub", [bottom, top])
     row_weight = g.op("Unsqueeze", [row_weight, g.const("last", np.array([1], np.int64))])  # (H, 1)
     blended = g.op("Add", [g.op("Gather", [top, rows], axis=2), g.op("Mul", [g.op("Gather", [rise, rows], axis=2), row_weight])])  # (B, K, H, W)
     slot = g.op("ArgMax", [blended], axis=1, keepdims=1)  # (B, 1, H, W)
-    best = g.op("GatherElements", [blended, slot], axis=1)
-    return _slot_candidates(g, slots, slot, rows, cols), best
+    plane = g.op("Concat", [_dim(g, quads, 0), _dim(g, size, 0), _dim(g, size, 1)], axis=0)  # (B, H, W)
+    best = g.op("Reshape", [g.op("GatherElements", [blended, slot], axis=1), plane])  # cheaper than ReduceMax over the slots
+    return _slot_candidates(g, slots, slot, rows, cols, plane, labels), best
+
+
+def _corner_pairs(g: GraphBuilder, padded: str, slots: str, quads: str) -> tuple[str, str]:
+    """The slots' scores at their quad's corners, [tl | tr] and [bl | br], each (B, K, h + 1, 2(w + 1)):
+    block b of row a holds padded[slots[k, i, j], i + a, j + b]; one GatherElements each on the
+    flattened (B, N·(h + 2)·(w + 2)) padded scores."""
+    one = g.const("one_i", np.array([1], np.int64))
+    padded_w = g.op("Add", [_dim(g, quads, 3), one])  # w + 2
+    columns = g.op("Range", [g.const("zero_q", np.array(0, np.int64)), g.op("Squeeze", [_dim(g, quads, 3)]), g.const("one_q", np.array(1, np.int64))])
+    rows = g.op("Range", [g.const("zero_q", np.array(0, np.int64)), g.op("Squeeze", [_dim(g, quads, 2)]), g.const("one_q", np.array(1, np.int64))])
+    cell = g.op("Add", [g.op("Unsqueeze", [g.op("Mul", [rows, padded_w]), g.const("ax1", np.array([1], np.int64))]),
+                        g.op("Concat", [columns, g.op("Add", [columns, one])], axis=0)])  # (h + 1, 2(w + 1)): the top corners' cells
+    first = g.op("Mul", [slots, g.op("Mul", [g.op("Add", [_dim(g, quads, 2), one]), padded_w])])  # each slot's plane in the flattened scores
+    top = g.op("Add", [g.op("Concat", [first, first], axis=3), cell])
+    bottom = g.op("Add", [top, padded_w])  # one row down
+    flat = _batch_rows(g, quads, padded, top, bottom)
+    shape = g.op("Shape", [top])
+    return tuple(g.op("Reshape", [g.op("GatherElements", [flat[0], index], axis=1), shape]) for index in flat[1:])
 
 
 def _column_blend(g: GraphBuilder, cols: str, weight: str, quads: str) -> str:
@@ -225,15 +307,16 @@ def _column_blend(g: GraphBuilder, cols: str, weight: str, quads: str) -> str:
     return g.op("Concat", [g.op("Mul", [chosen, keep]), g.op("Mul", [chosen, weight])], axis=0)
 
 
-def _slot_candidates(g: GraphBuilder, slots: str, slot: str, rows: str, cols: str) -> str:
-    """(B, 1, H, W) int64: slots[b, slot, rows[y], cols[x]], one GatherElements on the flattened
-    slots (cheaper than gathering all 7 slot maps to full resolution first)."""
+def _slot_candidates(g: GraphBuilder, slots: str, slot: str, rows: str, cols: str, plane: str, output: str | None = None) -> str:
+    """(B, H, W) int64 (``plane``): slots[b, slot, rows[y], cols[x]] for the (B, 1, H, W) ``slot``,
+    one GatherElements on the flattened slots (cheaper than gathering all 7 slot maps to full
+    resolution first)."""
     shape = g.op("Shape", [slots])  # (B, K, h + 1, w + 1)
     quads_w = _dim(g, shape, 3)
     cell_of_pixel = g.op("Add", [g.op("Mul", [g.op("Unsqueeze", [rows, g.const("ax1", np.array([1], np.int64))]), quads_w]), cols])  # (H, W)
     index = g.op("Add", [g.op("Mul", [slot, g.op("Mul", [_dim(g, shape, 2), quads_w])]), cell_of_pixel])  # (B, 1, H, W)
     picked = g.op("GatherElements", _batch_rows(g, shape, slots, index), axis=1)
-    return g.op("Reshape", [picked, g.op("Shape", [slot])])
+    return g.op("Reshape", [picked, plane], output=output)
 
 
 def _dim(g: GraphBuilder, shape: str, axis: int) -> str:
@@ -253,8 +336,8 @@ def _source_quads(g: GraphBuilder, quads: str, big: str) -> tuple[str, str]:
     return g.op("Cast", [quad], to=TensorProto.INT64), g.op("Sub", [position, quad])
 
 
-def _at_pixels(g: GraphBuilder, table: str, labels: str, size: str) -> str:
-    """(B, 1, H, W) int64: table[b, labels, cell(y, x)] of a (B, N, h, w) int64 table, with cell =
+def _at_pixels(g: GraphBuilder, table: str, labels: str, size: str, output: str | None = None) -> str:
+    """(B, H, W) int64: table[b, labels, cell(y, x)] of a (B, N, h, w) int64 table, with cell =
     (⌊y·h/H⌋, ⌊x·w/W⌋) the nearest low-resolution cell (onnx Resize 'asymmetric' + 'floor', torch
     'nearest'); one GatherElements on the flattened table (onnxruntime's Gather copies one element
     at a time and is about 8× slower here)."""
@@ -270,35 +353,15 @@ def _at_pixels(g: GraphBuilder, table: str, labels: str, size: str) -> str:
 
     rows = g.op("Unsqueeze", [g.op("Mul", [cells(h, big_h), w]), g.const("ax1", np.array([1], np.int64))])  # (H, 1)
     cell = g.op("Add", [rows, cells(w, big_w)])  # (H, W): index into the flattened h·w grid
-    index = g.op("Add", [g.op("Mul", [labels, g.op("Mul", [h, w])]), cell])  # (B, 1, H, W) into the (N·h·w) table
+    index = g.op("Add", [g.op("Mul", [labels, g.op("Mul", [h, w])]), cell])  # (B, H, W) into the (N·h·w) table
     picked = g.op("GatherElements", _batch_rows(g, low, table, index), axis=1)  # (B, H·W)
-    return g.op("Reshape", [picked, g.op("Shape", [labels])])
+    return g.op("Reshape", [picked, g.op("Shape", [labels])], output=output)
 
 
 def _batch_rows(g: GraphBuilder, shape: str, *tensors: str) -> list[str]:
     """Each of ``tensors`` reshaped to (B, −1), B the first entry of ``shape``."""
     rows = g.op("Concat", [_dim(g, shape, 0), g.const("minus1", np.array([-1], np.int64))], axis=0)
     return [g.op("Reshape", [x, rows]) for x in tensors]
-
-
-def _hierarchy_nodes(g: GraphBuilder, counts: str, plan: DecodePlan) -> str:
-    """(B, N, h, w) int64: per candidate c and cell, node_of[c, K_c] (−1 when K_c = 0), one
-    GatherElements of the flattened node_of table at c·(Dmax + 1) + K_c, at the output stride."""
-    first = g.const("row_start", (np.arange(plan.num_candidates, dtype=np.int64) * (plan.max_depth + 1)).reshape(1, -1, 1, 1))
-    index = g.op("Add", [g.op("Cast", [counts], to=TensorProto.INT64), first])
-    shape = g.op("Shape", [counts])
-    table = g.const("node_of", plan.node_of.reshape(1, -1))
-    batch = g.op("Concat", [_dim(g, shape, 0), g.const("one_i64", np.array([1], np.int64))], axis=0)
-    picked = g.op("GatherElements", [g.op("Expand", [table, batch]), *_batch_rows(g, shape, index)], axis=1)
-    return g.op("Reshape", [picked, shape])
-
-
-def _qualifying_counts(g: GraphBuilder, path: str, plan: DecodePlan) -> str:
-    """(B, N, h, w) float: per candidate, the number of its path nodes with log-probability ≥ log τ,
-    one 1×1 convolution of the 0/1 indicator map with the candidates' ancestor matrix."""
-    passed = g.op("Cast", [g.op("GreaterOrEqual", [path, g.const("log_tau", np.array(math.log(plan.threshold), np.float32))])],
-                  to=TensorProto.FLOAT)
-    return g.op("Conv", [passed, g.const("count", plan.on_path[:, :, None, None])])
 
 
 def _output_size(g: GraphBuilder, image: str, static_size: tuple[int, int] | None) -> str:

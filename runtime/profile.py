@@ -1,7 +1,7 @@
 """Reading onnxruntime's profile (Chrome trace JSON): kernel time per op type and per stage.
 
 Stages come from the exported node names: ``preprocess/``, ``backbone/``, ``decoder/``,
-``head/`` (hyperbolic head), ``hierarchy/`` (log-space decision) and ``output/`` (the restricted
+``head/`` (hyperbolic head), ``hierarchy/`` (candidate scores and hierarchy nodes) and ``output/`` (the restricted
 upsampling + argmax and the per-pixel maps). Nodes onnxruntime creates by fusing keep one original name;
 anything unnamed counts as ``other``.
 """

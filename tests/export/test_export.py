@@ -14,9 +14,9 @@ from topics.export.exporter import ExportConfig, export_checkpoint
 from topics.onnx_metadata import ModelMetadata
 
 ALLOWED_OPS = {
-    "Abs", "Add", "ArgMax", "Cast", "Concat", "Conv", "Div", "Equal", "Exp", "Expand", "Floor", "Gather", "GatherElements",
+    "Abs", "Add", "ArgMax", "AveragePool", "Cast", "Clip", "Concat", "Conv", "Div", "Equal", "Exp", "Expand", "Floor", "Gather", "GatherElements",
     "GreaterOrEqual", "Log", "MatMul", "Max", "Min", "Mul", "Neg", "Range", "ReduceL2", "ReduceMax", "ReduceMean", "ReduceSum", "Relu",
-    "Pad", "Reshape", "Resize", "Shape", "Sigmoid", "Sign", "Slice", "Sqrt", "Squeeze", "Sub", "Tanh", "TopK", "Transpose", "Unsqueeze",
+    "Pad", "Reshape", "Resize", "Shape", "Sigmoid", "Slice", "Split", "Sqrt", "Squeeze", "Sub", "Tanh", "Tile", "TopK", "Transpose", "Unsqueeze", "Where",
 }
 
 

@@ -9,8 +9,11 @@ import pytest
 import torch
 from onnx import TensorProto, helper
 
-from topics.export.fold import GraphBuilder, asinh, euclidean_head, hyperbolic_head, log_sigmoids, restricted_argmax
-from topics.trainer.decision import quad_restricted_max
+from topics.export.decode_plan import DecodePlan, plan_decode
+from topics.export.fold import GraphBuilder, asinh, decision, euclidean_head, hyperbolic_head, log_sigmoids, restricted_argmax
+from topics.protocol import load_protocol, plan_protocol
+from topics.taxonomy import load_taxonomy
+from topics.trainer.decision import DecisionRule, quad_restricted_max
 from topics.trainer.heads import HyperbolicHead
 
 
@@ -95,8 +98,8 @@ def restricted_session(candidates: int) -> ort.InferenceSession:
     labels, best = restricted_argmax(g, "scores", "size", candidates)
     inputs = [helper.make_tensor_value_info("scores", TensorProto.FLOAT, ["b", candidates, "h", "w"]),
               helper.make_tensor_value_info("size", TensorProto.INT64, [2])]
-    outputs = [helper.make_tensor_value_info(labels, TensorProto.INT64, ["b", 1, "H", "W"]),
-               helper.make_tensor_value_info(best, TensorProto.FLOAT, ["b", 1, "H", "W"])]
+    outputs = [helper.make_tensor_value_info(labels, TensorProto.INT64, ["b", "H", "W"]),
+               helper.make_tensor_value_info(best, TensorProto.FLOAT, ["b", "H", "W"])]
     model = helper.make_model(helper.make_graph(g.nodes, "decision", inputs, outputs, g.initializers),
                               opset_imports=[helper.make_opsetid("", 18)])
     model.ir_version = 10
@@ -114,9 +117,65 @@ def test_restricted_argmax_graph_decides_as_the_trainer(candidates, low, size):
     # the graph's MatMul rounds the horizontal blend in its own way: a label may differ only
     # where both candidates' bilinear scores tie to within that rounding
     full = torch.nn.functional.interpolate(torch.from_numpy(scores), size=size, mode="bilinear", align_corners=False)
-    chosen = full.gather(1, torch.from_numpy(labels)).numpy()[:, 0]
+    chosen = full.gather(1, torch.from_numpy(labels)[:, None]).numpy()[:, 0]
     wanted = full.gather(1, want_labels[:, None]).numpy()[:, 0]
-    differ = labels[:, 0] != want_labels.numpy()
+    differ = labels != want_labels.numpy()
     assert differ.mean() < 1e-4
     np.testing.assert_allclose(chosen[differ], wanted[differ], atol=1e-5)
-    np.testing.assert_allclose(best[:, 0], want_best.numpy(), atol=1e-5, rtol=1e-6)
+    np.testing.assert_allclose(best, want_best.numpy(), atol=1e-5, rtol=1e-6)
+
+
+def decision_session(plan: DecodePlan) -> ort.InferenceSession:
+    hier, out = GraphBuilder("hierarchy"), GraphBuilder("output")
+    names = decision(hier, out, "logits", "image", plan, None)
+    inputs = [helper.make_tensor_value_info("logits", TensorProto.FLOAT, ["b", plan.num_channels, "h", "w"]),
+              helper.make_tensor_value_info("image", TensorProto.UINT8, ["b", "H", "W", 3])]
+    outputs = [helper.make_tensor_value_info(names["labels"], TensorProto.INT64, ["b", "H", "W"]),
+               helper.make_tensor_value_info(names["hierarchy"], TensorProto.INT64, ["b", "H", "W"]),
+               helper.make_tensor_value_info(names["scores"], TensorProto.FLOAT, ["b", plan.num_candidates, "h", "w"])]
+    model = helper.make_model(helper.make_graph(hier.nodes + out.nodes, "decision", inputs, outputs, hier.initializers + out.initializers),
+                              opset_imports=[helper.make_opsetid("", 18)])
+    model.ir_version = 10
+    onnx.checker.check_model(model, full_check=True)
+    return ort.InferenceSession(model.SerializeToString(), providers=["CPUExecutionProvider"])
+
+
+H6_STEPS = plan_protocol(load_protocol("14-1", "cityscapes"), load_taxonomy("h6", "cityscapes"))
+
+
+@pytest.mark.parametrize("step", [0, len(H6_STEPS) - 1])
+@pytest.mark.parametrize("rule", list(DecisionRule))
+def test_decision_graph_scores_and_hierarchy_follow_the_plan_in_float64(step, rule):
+    # the graph builds path sums and path products level by level; the plan defines them with its
+    # 0/1 matrices: scores and, at the output stride (image = logit size, so each pixel's nearest
+    # cell is its own), the hierarchy node anc_{K_c}(c) of the chosen candidate must follow
+    plan = plan_decode(H6_STEPS[step], 0.5, rule)
+    z = np.random.default_rng(step).normal(0, 2.5, (2, plan.num_channels, 9, 11)).astype(np.float32)
+    labels, hierarchy, scores = decision_session(plan).run(None, {"logits": z, "image": np.zeros((2, 9, 11, 3), np.uint8)})
+    z64 = z.astype(np.float64)
+    log_p, log_q = -np.logaddexp(0, -z64), -np.logaddexp(0, z64)  # log σ(z), log σ(−z)
+    if rule is DecisionRule.PATH_SUM:
+        want = np.einsum("nc,bchw->bnhw", plan.path_sum_decode.astype(np.float64), z64)
+    else:
+        want = np.einsum("nc,bchw->bnhw", plan.decode.astype(np.float64), np.concatenate([log_p, log_q], axis=1))
+    np.testing.assert_allclose(scores, want, atol=2e-5 * max(1.0, np.abs(want).max()))
+    path = np.einsum("vc,bchw->bvhw", plan.path.astype(np.float64), log_p)
+    counts = np.einsum("nv,bvhw->bnhw", plan.on_path.astype(np.float64), path >= math.log(0.5)).astype(np.int64)
+    chosen = np.take_along_axis(counts, labels[:, None], axis=1)[:, 0]
+    assert np.array_equal(hierarchy, plan.node_of[labels, chosen])
+    assert (hierarchy >= 0).any() and (hierarchy == -1).any() and (chosen > 1).any()  # every branch of the rule is exercised
+
+
+def test_tree_levels_put_each_node_after_its_parent():
+    plan = plan_decode(H6_STEPS[-1], 0.5)
+    order = np.concatenate([nodes for nodes, _ in plan.levels])
+    assert sorted(order) == list(range(plan.num_channels))
+    for depth, (nodes, parents) in enumerate(plan.levels):
+        for node, parent in zip(nodes, parents):
+            ancestors = set(np.flatnonzero(plan.path[node]))
+            if depth == 0:
+                assert ancestors == {node} and parent == -1
+            else:
+                assert ancestors == set(np.flatnonzero(plan.path[plan.levels[depth - 1][0][parent]])) | {node}
+    deepest = plan.node_of[np.arange(plan.num_candidates), plan.on_path.sum(axis=1).astype(int)]
+    assert np.array_equal(order[plan.candidate_positions], deepest)

@@ -21,7 +21,13 @@ copy runs it channels-last, where (1, 1, 1, 3) operands are about 40× slower), 
 and the head unchanged; since the MatMul may round a tie between two slots otherwise than the
 trainer, the gate's measured agreements left the hash as well. Then the two per-pixel lookups
 shared one (B, −1) reshape helper, which renamed and reordered a few shape nodes, the computation
-unchanged.
+unchanged. Then the decision's path sums (path-sum scores) and the hierarchy's path products of σ
+were built level by level (a Split by depth and Gathers along the node axis) instead of 0/1
+convolutions over nodes × candidates, the quads' top-3 came from an AveragePool and a channels-last
+TopK, one ArgMax per cell replaced the four per corner, two GatherElements read the corner scores
+(the horizontal blend one MatMul per row of corners), and the head's per-cell
+factors moved past its convolution (B and 2√c into its weights) with asinh's Sign a Div (issue 12:
+the class count's cost); the body unchanged.
 """
 
 import hashlib
@@ -35,10 +41,10 @@ from topics.export.exporter import ExportConfig, export_checkpoint
 
 GOLDEN = Path(__file__).parents[1] / "fixtures" / "golden"
 EXPECTED = {
-    ("topics-14-1-step1.pt", None): "9da52dbb963f933494abcaed613dbcfa0417256a69bf3cec45d99e67cfba6289",
-    ("topics-14-1-step1.pt", (48, 80)): "3324696e6fb50e9a2c8fa12eea7501b0ab1307116313795fc99103053ce3efc1",
-    ("finetune-14-1-step1.pt", None): "a70d2a97d1b7380d2722f2cb90b6760b10a3eacf9f54931b5d95fa5c5d1fed0e",
-    ("finetune-14-1-step1.pt", (48, 80)): "48e2a25f1707c15cd04896d1bfbde4389f2097371c11313c4e4b959155cff798",
+    ("topics-14-1-step1.pt", None): "e64efc922fa5cf4b40e2e454631493af9289b3fa1244b4b084ec2856c946aa01",
+    ("topics-14-1-step1.pt", (48, 80)): "d2e6422645b44bdadeb00beda090e8c51b1777f16565056a8552fec40ca95eff",
+    ("finetune-14-1-step1.pt", None): "87d241f5880c2e3bd007bd42a25ce37fe04a263675111b06ce7ad49f4edcb3f2",
+    ("finetune-14-1-step1.pt", (48, 80)): "89f4d1703cc48a41a9c43b40f701b6c1d64fefccaad92c1a31d9f8b3ea4961f9",
 }
 
 
