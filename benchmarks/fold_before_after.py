@@ -2,13 +2,14 @@
 
 The folded head and the decision are all that ``fold.py`` writes, so the body (and its weights) is
 the same in both exports. Models: random weights (latency does not depend on them) over the
-Cityscapes H2 tree (20 classes, 26 nodes) and ``latency_depth``'s generated trees over 112 classes,
-a depth-4 one (151 nodes) and a depth-10 one (150 nodes); and, with ``--checkpoint``, trained
-checkpoints exported through ``export_checkpoint`` (parity gate on the val images of ``--data``)
-and, with ``--int8``, their INT8 copies (``quantize_model``, default settings, calibrated and
-scored on ``--data``). All run on one random 256x512 image, round by round; medians. Reported:
-end-to-end latency, the class-count ratios (112 classes ÷ H2), INT8 ÷ FP32, and how many pixels'
-labels and hierarchy nodes agree between the two exports.
+Cityscapes H2 and H6 trees (20 classes; 26 and 36 nodes, depth 2 and 6) and ``latency_depth``'s
+generated trees over 112 classes, a depth-4 one (151 nodes) and a depth-10 one (150 nodes); and,
+with ``--checkpoint``, trained checkpoints exported through ``export_checkpoint`` (parity gate on
+the val images of ``--data``) and, with ``--int8``, their INT8 copies (``quantize_model``, default
+settings, calibrated and scored on ``--data``). All run on one random 256x512 image, round by
+round; medians. Reported: end-to-end latency, the depth and class-count ratios (H6 and 112
+classes ÷ H2), INT8 ÷ FP32, and how many pixels' labels and hierarchy nodes agree between the two
+exports.
 
     .venv/bin/python benchmarks/fold_before_after.py --before b5c7bf3 --checkpoint runs/demo/topics-14-1/step5.pt \
         --data runs/demo/data --int8 --json benchmarks/results/fold_before_after.json
@@ -69,7 +70,7 @@ def export_with(fold, model, step, plan) -> bytes:
 
 def random_models():
     """(name, model, step, plan) of the random-weight trees."""
-    trees = {"h2": load_taxonomy("h2", "cityscapes"), "depth4-112": generated_tree(4, round(1.35 * 112), 3, 111),
+    trees = {"h2": load_taxonomy("h2", "cityscapes"), "h6": load_taxonomy("h6", "cityscapes"), "depth4-112": generated_tree(4, round(1.35 * 112), 3, 111),
              "depth10-150": generated_tree(10, 150, 2)}
     for name, tree in trees.items():
         step = one_task_step(tree)
@@ -133,7 +134,7 @@ def main() -> None:
     medians = {name: statistics.median(values) for name, values in times.items()}
     for name, value in medians.items():
         print(f"{name:56s} {value:8.2f} ms")
-    ratios = {label: {tree: medians[f"{tree} {label}"] / medians[f"h2 {label}"] for tree in ("depth4-112", "depth10-150")}
+    ratios = {label: {tree: medians[f"{tree} {label}"] / medians[f"h2 {label}"] for tree in ("h6", "depth4-112", "depth10-150")}
               for label in ("before", "after")}
     for label, row in ratios.items():
         print(f"{label}: " + ", ".join(f"{tree} / h2 = {value:.3f}" for tree, value in row.items()))

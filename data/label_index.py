@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import multiprocessing
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,6 +17,7 @@ import numpy as np
 
 from topics.data.layout import find_samples
 from topics.data.samples import Sample
+from topics.data.worker_pool import map_in_workers
 from topics.errors import DataError
 from topics.files import atomic_path
 from topics.images import image_size, read_image, read_label
@@ -52,8 +52,7 @@ def build_label_index(root: str | Path, dataset: str, split: str, *, workers: in
             return LabelIndex(samples, stored["counts"], stored["sizes"])
     jobs = [(s, spec) for s in samples]
     if workers > 1 and len(jobs) > 16:
-        with multiprocessing.get_context("fork").Pool(workers) as pool:
-            rows = [_progress(row, on_progress) for row in pool.imap(_index_one, jobs, chunksize=8)]
+        rows = [_progress(row, on_progress) for row in map_in_workers(_index_one, jobs, workers)]
     else:
         rows = [_progress(_index_one(job), on_progress) for job in jobs]
     index = LabelIndex(samples, np.stack([r[0] for r in rows]), np.array([r[1] for r in rows], dtype=np.int64))

@@ -13,7 +13,6 @@ import base64
 import hashlib
 import json
 import logging
-import multiprocessing
 import os
 import shutil
 from collections.abc import Callable
@@ -25,6 +24,7 @@ import numpy as np
 
 from topics import __version__
 from topics.data import cityscapes, mapillary, scene
+from topics.data.worker_pool import map_in_workers
 from topics.errors import ConfigError, DataError
 
 log = logging.getLogger(__name__)
@@ -106,11 +106,10 @@ def _run_jobs(jobs: list[_Job], workers: int, on_progress: Callable[[int], None]
             if on_progress:
                 on_progress(1)
         return
-    # fork keeps start-up cheap; every job seeds its own generator, so results do not depend on it
-    with multiprocessing.get_context("fork").Pool(workers) as pool:
-        for _ in pool.imap_unordered(_render_and_write, jobs, chunksize=8):
-            if on_progress:
-                on_progress(1)
+    # every job seeds its own generator, so results do not depend on the workers
+    for _ in map_in_workers(_render_and_write, jobs, workers):
+        if on_progress:
+            on_progress(1)
 
 
 def _publish(staging: Path, out: Path) -> None:

@@ -248,12 +248,12 @@ def restricted_argmax(g: GraphBuilder, scores: str, size: str, candidates: int, 
     edge = g.const("pads", np.array([0, 0, 1, 1, 0, 0, 1, 1], np.int64))
     padded = g.op("Pad", [scores, edge], mode="edge")  # (B, N, h + 2, w + 2)
     mean = g.op("AveragePool", [padded], kernel_shape=[2, 2], strides=[1, 1])  # (B, N, h + 1, w + 1): the quads' means
-    top = f"{g.prefix}/top_by_mean"  # TopK's second output; GraphBuilder.op makes one output
+    top_indices = f"{g.prefix}/top_by_mean"  # TopK's second output; GraphBuilder.op makes one output
     # along the last, contiguous axis: onnxruntime's TopK across the channel axis is about 2× slower than Transpose + TopK
     g.nodes.append(helper.make_node("TopK", [g.op("Transpose", [mean], perm=[0, 2, 3, 1]),
                                              g.const("k", np.array([min(QUAD_SLOTS_BY_MEAN, candidates)], np.int64))],
-                                    [f"{g.prefix}/top_by_mean_values", top], name=f"{g.prefix}/TopK", axis=3))
-    by_mean = g.op("Transpose", [top], perm=[0, 3, 1, 2])  # (B, 3, h + 1, w + 1)
+                                    [f"{g.prefix}/top_by_mean_values", top_indices], name=f"{g.prefix}/TopK", axis=3))
+    by_mean = g.op("Transpose", [top_indices], perm=[0, 3, 1, 2])  # (B, 3, h + 1, w + 1)
     cell_best = g.op("Pad", [g.op("ArgMax", [scores], axis=1, keepdims=1), edge], mode="edge")  # (B, 1, h + 2, w + 2)
     axes = g.const("axes", np.array([2, 3], np.int64))
     corners = [g.op("Slice", [cell_best, g.const(f"start{a}{b}", np.array([a, b], np.int64)),
@@ -266,8 +266,8 @@ def restricted_argmax(g: GraphBuilder, scores: str, size: str, candidates: int, 
     blend = _column_blend(g, cols, col_weight, _dim(g, quads, 3))
     pairs = g.op("Concat", [g.const("minus1", np.array([-1], np.int64)), g.op("Mul", [_dim(g, quads, 3), g.const("two_i", np.array([2], np.int64))])], axis=0)
     rows_at_w = g.op("Concat", [_dim(g, quads, 0), _dim(g, quads, 1), quad_rows, _dim(g, size, 1)], axis=0)  # (B, K, h + 1, W)
-    top, bottom = (g.op("Reshape", [g.op("MatMul", [g.op("Reshape", [corners, pairs]), blend]), rows_at_w])  # one (B·K·(h + 1), W) product each
-                   for corners in _corner_pairs(g, padded, slots, quads))
+    top, bottom = (g.op("Reshape", [g.op("MatMul", [g.op("Reshape", [pair, pairs]), blend]), rows_at_w])  # one (B·K·(h + 1), W) product each
+                   for pair in _corner_pairs(g, padded, slots, quads))
     rise = g.op("Sub", [bottom, top])
     row_weight = g.op("Unsqueeze", [row_weight, g.const("last", np.array([1], np.int64))])  # (H, 1)
     blended = g.op("Add", [g.op("Gather", [top, rows], axis=2), g.op("Mul", [g.op("Gather", [rise, rows], axis=2), row_weight])])  # (B, K, H, W)
@@ -282,9 +282,9 @@ def _corner_pairs(g: GraphBuilder, padded: str, slots: str, quads: str) -> tuple
     block b of row a holds padded[slots[k, i, j], i + a, j + b]; one GatherElements each on the
     flattened (B, N·(h + 2)·(w + 2)) padded scores."""
     one = g.const("one_i", np.array([1], np.int64))
+    zero, unit = g.const("zero_q", np.array(0, np.int64)), g.const("one_q", np.array(1, np.int64))
     padded_w = g.op("Add", [_dim(g, quads, 3), one])  # w + 2
-    columns = g.op("Range", [g.const("zero_q", np.array(0, np.int64)), g.op("Squeeze", [_dim(g, quads, 3)]), g.const("one_q", np.array(1, np.int64))])
-    rows = g.op("Range", [g.const("zero_q", np.array(0, np.int64)), g.op("Squeeze", [_dim(g, quads, 2)]), g.const("one_q", np.array(1, np.int64))])
+    columns, rows = (g.op("Range", [zero, g.op("Squeeze", [_dim(g, quads, axis)]), unit]) for axis in (3, 2))
     cell = g.op("Add", [g.op("Unsqueeze", [g.op("Mul", [rows, padded_w]), g.const("ax1", np.array([1], np.int64))]),
                         g.op("Concat", [columns, g.op("Add", [columns, one])], axis=0)])  # (h + 1, 2(w + 1)): the top corners' cells
     first = g.op("Mul", [slots, g.op("Mul", [g.op("Add", [_dim(g, quads, 2), one]), padded_w])])  # each slot's plane in the flattened scores

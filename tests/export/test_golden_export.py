@@ -27,7 +27,8 @@ convolutions over nodes × candidates, the quads' top-3 came from an AveragePool
 TopK, one ArgMax per cell replaced the four per corner, two GatherElements read the corner scores
 (the horizontal blend one MatMul per row of corners), and the head's per-cell
 factors moved past its convolution (B and 2√c into its weights) with asinh's Sign a Div (issue 12:
-the class count's cost); the body unchanged.
+the class count's cost); the body unchanged. Then the decision's two Range constants were shared
+(one initializer fewer per pair), the computation unchanged.
 """
 
 import hashlib
@@ -41,10 +42,10 @@ from topics.export.exporter import ExportConfig, export_checkpoint
 
 GOLDEN = Path(__file__).parents[1] / "fixtures" / "golden"
 EXPECTED = {
-    ("topics-14-1-step1.pt", None): "e64efc922fa5cf4b40e2e454631493af9289b3fa1244b4b084ec2856c946aa01",
-    ("topics-14-1-step1.pt", (48, 80)): "d2e6422645b44bdadeb00beda090e8c51b1777f16565056a8552fec40ca95eff",
-    ("finetune-14-1-step1.pt", None): "87d241f5880c2e3bd007bd42a25ce37fe04a263675111b06ce7ad49f4edcb3f2",
-    ("finetune-14-1-step1.pt", (48, 80)): "89f4d1703cc48a41a9c43b40f701b6c1d64fefccaad92c1a31d9f8b3ea4961f9",
+    ("topics-14-1-step1.pt", None): "2584bd7d71ca81c5829bbf0cadcf65b3b98f8989526f9c71eaf09160b2c8e795",
+    ("topics-14-1-step1.pt", (48, 80)): "9bd3666b4a8677d56effd8370893459f6d8f19e1f0c97e36175b90f6260855ee",
+    ("finetune-14-1-step1.pt", None): "d7d61d2bc931af0e01f722ef0e21c38e16f68c1cf62eb5e4521edd19683c3e4d",
+    ("finetune-14-1-step1.pt", (48, 80)): "407090e1da5904ea8327681355380da85e6af2ce5f4342c78dae3dac70ca837a",
 }
 
 
