@@ -21,8 +21,8 @@ Result = TypeVar("Result")
 
 def map_in_workers(fn: Callable[[Job], Result], jobs: Iterable[Job], workers: int, chunksize: int = 8) -> Iterator[Result]:
     """``fn(job)`` for every job, in order, computed by ``workers`` forked processes (fork keeps
-    start-up cheap); an exception ``fn`` raises reaches the caller, and a worker that dies raises
-    ``DataError``."""
+    start-up cheap); an exception ``fn`` raises reaches the caller once the jobs already running
+    end (``Executor.map`` cancels the others), and a worker that dies raises ``DataError``."""
     try:
         with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
             yield from pool.map(fn, jobs, chunksize=chunksize)

@@ -20,6 +20,7 @@ The hierarchy always uses the path products, the probabilities that decrease alo
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -49,7 +50,7 @@ class DecodePlan:
         return self.path.shape[0]
 
 
-    @property
+    @cached_property
     def levels(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """Per depth d = 1 … Dmax: the depth-d nodes (n_d,) int64 and each one's parent as an index
         into the depth-(d − 1) nodes (−1 at depth 1): the order in which path sums and products are
@@ -66,7 +67,7 @@ class DecodePlan:
             levels.append((nodes, np.array(parents, np.int64)))
         return levels
 
-    @property
+    @cached_property
     def candidate_positions(self) -> np.ndarray:
         """(N,) int64: each candidate's node in the level order of ``levels`` (the depth-1 nodes,
         then the depth-2 nodes, …)."""

@@ -171,7 +171,7 @@ def decision(hier: GraphBuilder, g: GraphBuilder, logits: str, image: str, plan:
     cell, one GatherElements per pixel.
     """
     tree = _Tree(hier, plan)
-    ordered = hier.op("Gather", [logits, hier.const("level_order", np.concatenate([nodes for nodes, _ in plan.levels]))], axis=1)
+    ordered = hier.op("Gather", [logits, tree.order], axis=1)
     if plan.rule is DecisionRule.PATH_SUM:
         sums = tree.down(ordered, lambda own, parent: hier.op("Add", [own, parent]))
         scores = hier.op("Gather", [sums, tree.candidates], axis=1, output=SCORES)
@@ -198,6 +198,7 @@ class _Tree:
         self.sizes = [len(nodes) for nodes, _ in plan.levels]
         self.parents = [g.const(f"parents{d}", parents) for d, (_, parents) in enumerate(plan.levels[1:], 2)]
         self.candidates = g.const("candidate_positions", plan.candidate_positions)
+        self.order = g.const("level_order", np.concatenate([nodes for nodes, _ in plan.levels]))  # node indices, level by level
 
     def down(self, values: str, combine) -> str:
         """Each level's values combined with its parents' results, top down: at depth 1 the values,
