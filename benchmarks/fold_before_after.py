@@ -59,12 +59,16 @@ def fold_at(revision: str, folder: Path):
     return module
 
 
-def export_with(fold, model, step, plan) -> bytes:
-    """``exporter.build_onnx`` with the head and decision of ``fold`` (None: the working tree's)."""
+def folded_by(fold):
+    """A context in which ``exporter`` writes the head and decision of ``fold`` (None: the working tree's)."""
     if fold is None:
-        return exporter.build_onnx(model, step, plan, None).SerializeToString()
-    names = ("GraphBuilder", "decision", "euclidean_head", "hyperbolic_head")
-    with mock.patch.multiple(exporter, **{name: getattr(fold, name) for name in names}):
+        return contextlib.nullcontext()
+    return mock.patch.multiple(exporter, **{name: getattr(fold, name) for name in ("GraphBuilder", "decision", "euclidean_head", "hyperbolic_head")})
+
+
+def export_with(fold, model, step, plan) -> bytes:
+    """``exporter.build_onnx`` with the head and decision of ``fold``."""
+    with folded_by(fold):
         return exporter.build_onnx(model, step, plan, None).SerializeToString()
 
 
@@ -80,9 +84,7 @@ def random_models():
 
 def export_checkpoint_with(fold, checkpoint: Path, out: Path, data: Path, int8: bool) -> list[tuple[str, Path]]:
     """The gated export of ``checkpoint`` (and its INT8 copy) with the head and decision of ``fold``."""
-    names = ("GraphBuilder", "decision", "euclidean_head", "hyperbolic_head")
-    patch = mock.patch.multiple(exporter, **{name: getattr(fold, name) for name in names}) if fold else contextlib.nullcontext()
-    with patch:
+    with folded_by(fold):
         exporter.export_checkpoint(checkpoint, out, exporter.ExportConfig(), data)
     files = [("FP32", out)]
     if int8:
