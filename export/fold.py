@@ -246,21 +246,7 @@ def restricted_argmax(g: GraphBuilder, scores: str, size: str, candidates: int, 
     the 7 slots reach full resolution. The MatMul and the pooled mean round otherwise than the
     trainer's a + (b − a)·f and corner sums (in the last bit), so labels can differ from
     ``quad_restricted_max`` where two candidates tie to within that rounding."""
-    edge = g.const("pads", np.array([0, 0, 1, 1, 0, 0, 1, 1], np.int64))
-    padded = g.op("Pad", [scores, edge], mode="edge")  # (B, N, h + 2, w + 2)
-    mean = g.op("AveragePool", [padded], kernel_shape=[2, 2], strides=[1, 1])  # (B, N, h + 1, w + 1): the quads' means
-    top_indices = f"{g.prefix}/top_by_mean"  # TopK's second output; GraphBuilder.op makes one output
-    # along the last, contiguous axis: onnxruntime's TopK across the channel axis is about 2× slower than Transpose + TopK
-    g.nodes.append(helper.make_node("TopK", [g.op("Transpose", [mean], perm=[0, 2, 3, 1]),
-                                             g.const("k", np.array([min(QUAD_SLOTS_BY_MEAN, candidates)], np.int64))],
-                                    [f"{g.prefix}/top_by_mean_values", top_indices], name=f"{g.prefix}/TopK", axis=3))
-    by_mean = g.op("Transpose", [top_indices], perm=[0, 3, 1, 2])  # (B, 3, h + 1, w + 1)
-    cell_best = g.op("Pad", [g.op("ArgMax", [scores], axis=1, keepdims=1), edge], mode="edge")  # (B, 1, h + 2, w + 2)
-    axes = g.const("axes", np.array([2, 3], np.int64))
-    corners = [g.op("Slice", [cell_best, g.const(f"start{a}{b}", np.array([a, b], np.int64)),
-                              g.const(f"end{a}{b}", np.array([END if a else -1, END if b else -1], np.int64)), axes])
-               for a in (0, 1) for b in (0, 1)]  # tl, tr, bl, br: (B, 1, h + 1, w + 1)
-    slots = g.op("Concat", [*corners, by_mean], axis=1)  # (B, K, h + 1, w + 1)
+    padded, _, slots = quad_slots(g, scores, candidates)
     quads = g.op("Shape", [slots])
     (rows, row_weight), (cols, col_weight) = (_source_quads(g, _dim(g, quads, axis), _dim(g, size, axis - 2)) for axis in (2, 3))
     quad_rows = _dim(g, quads, 2)
@@ -276,6 +262,28 @@ def restricted_argmax(g: GraphBuilder, scores: str, size: str, candidates: int, 
     plane = g.op("Concat", [_dim(g, quads, 0), _dim(g, size, 0), _dim(g, size, 1)], axis=0)  # (B, H, W)
     best = g.op("Reshape", [g.op("GatherElements", [blended, slot], axis=1), plane])  # cheaper than ReduceMax over the slots
     return _slot_candidates(g, slots, slot, rows, cols, plane, labels), best
+
+
+def quad_slots(g: GraphBuilder, scores: str, candidates: int) -> tuple[str, list[str], str]:
+    """(B, N, h, w) scores -> (the edge-padded scores (B, N, h + 2, w + 2), the best candidate of each
+    quad's tl, tr, bl, br cell (4 × (B, 1, h + 1, w + 1) int64), the quads' 7 slots (B, K, h + 1, w + 1):
+    those 4 and the 3 best by the quad mean)."""
+    edge = g.const("pads", np.array([0, 0, 1, 1, 0, 0, 1, 1], np.int64))
+    padded = g.op("Pad", [scores, edge], mode="edge")  # (B, N, h + 2, w + 2)
+    mean = g.op("AveragePool", [padded], kernel_shape=[2, 2], strides=[1, 1])  # (B, N, h + 1, w + 1): the quads' means
+    top_indices = f"{g.prefix}/top_by_mean"  # TopK's second output; GraphBuilder.op makes one output
+    # along the last, contiguous axis: onnxruntime's TopK across the channel axis is about 2× slower than Transpose + TopK
+    g.nodes.append(helper.make_node("TopK", [g.op("Transpose", [mean], perm=[0, 2, 3, 1]),
+                                             g.const("k", np.array([min(QUAD_SLOTS_BY_MEAN, candidates)], np.int64))],
+                                    [f"{g.prefix}/top_by_mean_values", top_indices], name=f"{g.prefix}/TopK", axis=3))
+    by_mean = g.op("Transpose", [top_indices], perm=[0, 3, 1, 2])  # (B, 3, h + 1, w + 1)
+    cell_best = g.op("Pad", [g.op("ArgMax", [scores], axis=1, keepdims=1), edge], mode="edge")  # (B, 1, h + 2, w + 2)
+    axes = g.const("axes", np.array([2, 3], np.int64))
+    corners = [g.op("Slice", [cell_best, g.const(f"start{a}{b}", np.array([a, b], np.int64)),
+                              g.const(f"end{a}{b}", np.array([END if a else -1, END if b else -1], np.int64)), axes])
+               for a in (0, 1) for b in (0, 1)]  # tl, tr, bl, br: (B, 1, h + 1, w + 1)
+    slots = g.op("Concat", [*corners, by_mean], axis=1)  # (B, K, h + 1, w + 1)
+    return padded, corners, slots
 
 
 def _corner_pairs(g: GraphBuilder, padded: str, slots: str, quads: str) -> tuple[str, str]:

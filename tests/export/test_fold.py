@@ -112,6 +112,30 @@ def restricted_session(candidates: int) -> ort.InferenceSession:
 def test_restricted_argmax_graph_decides_as_the_trainer(candidates, low, size):
     # i.i.d. noise, batch 2, sizes the quads do not tile: the graph must match its torch twin anyway
     scores = np.random.default_rng(candidates).normal(0, 3, (2, candidates, *low)).astype(np.float32)
+    assert_decides_as_the_trainer(scores, size)
+
+
+@pytest.mark.parametrize("size", [(64, 96), (61, 97), (16, 24)])
+def test_restricted_argmax_graph_decides_as_the_trainer_on_regions_and_on_one_winner(size):
+    # regions (most quads' corners agree, the fast path) beside noise (every quad mixed) in one
+    # batch, and a batch where one candidate wins every cell, so that no pixel is mixed
+    rng = np.random.default_rng(1)
+    regions = np.zeros((5, 8, 12), np.float32)
+    for k, (top, left) in enumerate([(0, 0), (0, 6), (4, 0), (4, 6), (2, 3)]):
+        regions[k, top:top + 4, left:left + 6] = 6.0
+    regions += rng.normal(0, 0.5, regions.shape).astype(np.float32)
+    noise = rng.normal(0, 3, regions.shape).astype(np.float32)
+    labels, _ = assert_decides_as_the_trainer(np.stack([regions, noise]), size)
+    assert len(np.unique(labels[0])) == 5
+    one_winner = rng.normal(0, 1, (2, 5, 8, 12)).astype(np.float32)
+    one_winner[:, 2] += 20.0
+    labels, _ = assert_decides_as_the_trainer(one_winner, size)
+    assert (labels == 2).all()
+
+
+def assert_decides_as_the_trainer(scores: np.ndarray, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """The graph's labels and scores on (B, N, h, w) ``scores`` against ``quad_restricted_max``."""
+    candidates = scores.shape[1]
     labels, best = restricted_session(candidates).run(None, {"scores": scores, "size": np.array(size, np.int64)})
     want_best, want_labels = quad_restricted_max(torch.from_numpy(scores), size)
     # the graph's MatMul rounds the horizontal blend in its own way: a label may differ only
@@ -123,6 +147,7 @@ def test_restricted_argmax_graph_decides_as_the_trainer(candidates, low, size):
     assert differ.mean() < 1e-4
     np.testing.assert_allclose(chosen[differ], wanted[differ], atol=1e-5)
     np.testing.assert_allclose(best, want_best.numpy(), atol=1e-5, rtol=1e-6)
+    return labels, best
 
 
 def decision_session(plan: DecodePlan) -> ort.InferenceSession:
