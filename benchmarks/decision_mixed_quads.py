@@ -132,6 +132,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--checkpoint", type=Path, action="append", default=[])
     parser.add_argument("--data", type=Path, help="dataset of the checkpoints (parity gate) and of the val image")
+    parser.add_argument("--size", default="256x512", help="HxW of both images (the val image is resized)")
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--rounds", type=int, default=11)
     parser.add_argument("--runs", type=int, default=5)
@@ -139,10 +140,11 @@ def main() -> None:
     args = parser.parse_args()
     if args.checkpoint and args.data is None:
         parser.error("--checkpoint needs --data")
-    images = {"noise": np.random.default_rng(0).integers(0, 256, (1, 256, 512, 3), dtype=np.uint8)}
+    height, width = (int(v) for v in args.size.lower().split("x"))
+    images = {"noise": np.random.default_rng(0).integers(0, 256, (1, height, width, 3), dtype=np.uint8)}
     if args.data is not None:
         first = find_samples(args.data, "cityscapes", "val")[0]
-        images["val"] = cv2.resize(read_image(first.image), (512, 256), interpolation=cv2.INTER_AREA)[None]
+        images["val"] = cv2.resize(read_image(first.image), (width, height), interpolation=cv2.INTER_LINEAR)[None]
     with tempfile.TemporaryDirectory() as folder:
         models = exports(args, Path(folder))
     sessions = {(name, kind): cpu_session(blob, args.threads) for name, pair in models.items() for kind, blob in pair.items()}
@@ -162,7 +164,7 @@ def main() -> None:
               f" {100 * row['mixed_share']:5.1f} % of pixels in mixed quads; labels agree on {100 * row['labels_agree']:.3f} %")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"size": [256, 512], "threads": args.threads, "rounds": args.rounds, "runs": args.runs,
+        args.json.write_text(json.dumps({"size": [height, width], "threads": args.threads, "rounds": args.rounds, "runs": args.runs,
                                          "environment": environment(), "models": rows, "all_ms": times}, indent=1))
 
 
