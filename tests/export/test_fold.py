@@ -117,8 +117,8 @@ def test_restricted_argmax_graph_decides_as_the_trainer(candidates, low, size):
 
 @pytest.mark.parametrize("size", [(64, 96), (61, 97), (16, 24)])
 def test_restricted_argmax_graph_decides_as_the_trainer_on_regions_and_on_one_winner(size):
-    # regions (most quads' corners agree, the fast path) beside noise (every quad mixed) in one
-    # batch, and a batch where one candidate wins every cell, so that no pixel is mixed
+    # regions (most quads' 4 corners share their best candidate) beside noise (almost none do) in
+    # one batch, and a batch where one candidate wins every cell
     rng = np.random.default_rng(1)
     regions = np.zeros((5, 8, 12), np.float32)
     for k, (top, left) in enumerate([(0, 0), (0, 6), (4, 0), (4, 6), (2, 3)]):
