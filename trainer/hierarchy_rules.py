@@ -22,6 +22,8 @@ class HierarchyRules:
     tree_min_ancestors: AncestorSet = AncestorSet.ALL
     level_ce_normalisation: LevelNormalisation = LevelNormalisation.REACHED
     level_ce_input: LevelInput = LevelInput.SIGMOID  # the reference; LOGITS is HSSN's per-level CE
+    # the base step's (and joint's) per-level CE input, where every label is ground truth; None: level_ce_input
+    level_ce_input_base: LevelInput | None = None
     decision: DecisionRule = DecisionRule.PATH_SUM  # the reference code's rule; path-product is the paper's text
 
     def __post_init__(self) -> None:
@@ -31,8 +33,16 @@ class HierarchyRules:
         for name, kind in (("tree_min_ancestors", AncestorSet), ("level_ce_normalisation", LevelNormalisation),
                            ("level_ce_input", LevelInput), ("decision", DecisionRule)):
             object.__setattr__(self, name, kind(getattr(self, name)))
+        if self.level_ce_input_base is not None:
+            object.__setattr__(self, "level_ce_input_base", LevelInput(self.level_ce_input_base))
 
-    def loss_terms(self, logits: Tensor, labels: Tensor, h: Hierarchy) -> dict[str, Tensor]:
-        """L_hier's weighted terms under these rules (``hierarchical_loss``)."""
+    def level_input(self, base_step: bool) -> LevelInput:
+        """The per-level CE input of a step: ``level_ce_input_base`` (when set) on a step trained on
+        ground truth only (no old model), else ``level_ce_input``."""
+        return self.level_ce_input_base if base_step and self.level_ce_input_base is not None else self.level_ce_input
+
+    def loss_terms(self, logits: Tensor, labels: Tensor, h: Hierarchy, base_step: bool) -> dict[str, Tensor]:
+        """L_hier's weighted terms under these rules (``hierarchical_loss``); ``base_step``: a step
+        without an old model, whose labels are all ground truth."""
         return hierarchical_loss(logits, labels, h, self.tree_min_weight, self.level_ce_weight, self.tree_min_ancestors,
-                                 self.level_ce_normalisation, self.level_ce_input, self.internal_node_weight)
+                                 self.level_ce_normalisation, self.level_input(base_step), self.internal_node_weight)

@@ -28,7 +28,9 @@ TopK, one ArgMax per cell replaced the four per corner, two GatherElements read 
 (the horizontal blend one MatMul per row of corners), and the head's per-cell
 factors moved past its convolution (B and 2√c into its weights) with asinh's Sign a Div (issue 12:
 the class count's cost); the body unchanged. Then the decision's two Range constants were shared
-(one initializer fewer per pair), the computation unchanged.
+(one initializer fewer per pair), the computation unchanged. Then the TOPICS metadata's method
+options gained ``level_ce_input_base`` (null for checkpoints from before; removing that key from the
+metadata gives the previous hash), the graph unchanged.
 """
 
 import hashlib
@@ -42,8 +44,8 @@ from topics.export.exporter import ExportConfig, export_checkpoint
 
 GOLDEN = Path(__file__).parents[1] / "fixtures" / "golden"
 EXPECTED = {
-    ("topics-14-1-step1.pt", None): "2584bd7d71ca81c5829bbf0cadcf65b3b98f8989526f9c71eaf09160b2c8e795",
-    ("topics-14-1-step1.pt", (48, 80)): "9bd3666b4a8677d56effd8370893459f6d8f19e1f0c97e36175b90f6260855ee",
+    ("topics-14-1-step1.pt", None): "f2bec28871dd106a35c9b543ceba6df5a626619215023fff8f91204a02ca957a",
+    ("topics-14-1-step1.pt", (48, 80)): "56e35b7f3666ec943b85d505cbe4d53c300ff233a62079e4db48b3dc338611fb",
     ("finetune-14-1-step1.pt", None): "d7d61d2bc931af0e01f722ef0e21c38e16f68c1cf62eb5e4521edd19683c3e4d",
     ("finetune-14-1-step1.pt", (48, 80)): "407090e1da5904ea8327681355380da85e6af2ce5f4342c78dae3dac70ca837a",
 }

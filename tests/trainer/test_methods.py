@@ -200,7 +200,8 @@ def test_joint_trains_as_many_iterations_as_the_whole_incremental_run(config_for
 
 
 @pytest.mark.parametrize("options", [{"decision": "path-sum", "pseudo_label_rule": "path-sum"},
-                                     {"tree_min_ancestors": "top-level", "level_ce_normalisation": "all-pixels"}])
+                                     {"tree_min_ancestors": "top-level", "level_ce_normalisation": "all-pixels"},
+                                     {"level_ce_input": "logits", "level_ce_input_base": "sigmoid"}])
 def test_topics_rule_options_train_a_step_and_are_stored_in_the_checkpoint(options, config_for, topics_terms, tiny_synthetic, tmp_path):
     from topics.trainer.checkpoint import Checkpoint
 
@@ -211,6 +212,31 @@ def test_topics_rule_options_train_a_step_and_are_stored_in_the_checkpoint(optio
     assert topics_terms[False] == dict.fromkeys(hierarchical, True)
     assert set(topics_terms[True]) == hierarchical | DISTILLATION
     assert all(topics_terms[True][name] for name in (hierarchical | DISTILLATION) - NEED_OLD_CLASS_PIXELS), topics_terms
+
+
+def test_level_ce_input_base_applies_to_the_base_step_only(config_for, tiny_synthetic, tmp_path):
+    import dataclasses
+
+    from topics.trainer.hierarchical_loss import LevelInput, hierarchical_loss
+    from topics.trainer.model import NetOutput
+
+    options = {"level_ce_input_base": "logits", "relation_weight": 0.0, "radius_weight": 0.0, "pseudo_labels": False}
+    plan, model, incremental = step_one(config_for, "topics", tiny_synthetic, tmp_path, method_options=options)
+    base = dataclasses.replace(incremental, old_model=None)  # the same tree, as a step trained on ground truth only
+    generator = torch.Generator().manual_seed(1)
+    logits = 3 * torch.randn(2, len(incremental.step.parent), 6, 7, generator=generator, dtype=torch.float64)
+    labels = torch.randint(0, len(incremental.step.parent), (2, 6, 7), generator=generator)
+    out = NetOutput(logits, torch.zeros(2, 4, 6, 7, dtype=torch.float64), [])
+    rules = plan.method.options
+    plan.method.prepare(model, incremental, None)
+
+    def expected(level_input):
+        return hierarchical_loss(logits, labels, incremental.hierarchy, rules.tree_min_weight, rules.level_ce_weight, rules.tree_min_ancestors,
+                                 rules.level_ce_normalisation, level_input, rules.internal_node_weight)["level_ce"]
+
+    torch.testing.assert_close(plan.method.loss(model, out, None, labels, base)["level_ce"], expected(LevelInput.LOGITS))
+    torch.testing.assert_close(plan.method.loss(model, out, out, labels, incremental)["level_ce"], expected(LevelInput.SIGMOID))
+    assert not torch.isclose(expected(LevelInput.LOGITS), expected(LevelInput.SIGMOID))
 
 
 @pytest.mark.parametrize("stride", [1, 4])

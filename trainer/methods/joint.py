@@ -58,4 +58,4 @@ class Joint(Method):
              ctx: StepContext) -> dict[str, Tensor]:
         if ctx.step.flat:
             return {"ce": flat_cross_entropy(out, labels)}
-        return self.options.loss_terms(out.full_logits(labels.shape[-2:]), labels, ctx.hierarchy)
+        return self.options.loss_terms(out.full_logits(labels.shape[-2:]), labels, ctx.hierarchy, base_step=True)

@@ -152,7 +152,7 @@ class Topics(Method):
             return {"path_ce": path_cross_entropy(logits, labels, ctx.decode, ctx.candidates)}
         if kind is HierarchicalLoss.FLAT_BCE:
             return {"flat_bce": flat_bce(logits, labels)}
-        terms = opts.loss_terms(logits, labels, ctx.hierarchy)
+        terms = opts.loss_terms(logits, labels, ctx.hierarchy, base_step=ctx.old_model is None)
         if kind is HierarchicalLoss.TREE_MIN_MARGIN:
             small = F.interpolate(labels[:, None].float(), size=out.embedding.shape[-2:], mode="nearest")[:, 0].long()
             terms["margin"] = opts.margin_weight * margin_loss(out.embedding, small, torch.from_numpy(ctx.step.parent))

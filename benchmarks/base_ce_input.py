@@ -1,0 +1,110 @@
+"""The per-level CE on logits in the base step only (``level_ce_input_base = "logits"``), at the
+paper-tables scale, against the defaults, under both pseudo-label rules; scored on the held-out
+training images (what chooses defaults), val for reference.
+
+On the demo schedule the per-level CE on logits lifts TOPICS's base step by 3-4.6 pp
+(``topics_options_demo.md``) while the default (sigmoids) ends the increments higher at this scale
+(``paper/claims_notes.md``); this asks whether logits in the base step and sigmoids afterwards gets
+both. Runs resume (one ``topics-train`` folder each under OUT/runs/); the ``*sum`` variants reuse
+their base variant's step 0.
+
+    .venv/bin/python benchmarks/base_ce_input.py --out runs/base-ce --jobs 2 \\
+        --report benchmarks/results/base_ce_input.md
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+from paper_tables import FULL, PROTOCOLS, Experiment, check_image_size, fmt, platform_line, run  # noqa: E402
+
+# name -> (description, method options, the variant whose step 0 it reuses)
+VARIANTS: dict[str, tuple[str, dict, str | None]] = {
+    "sig": ("the defaults: per-level CE on sigmoids in every step, pseudo-labels by path product", {}, None),
+    "hyb": ("per-level CE on logits in the base step, on sigmoids afterwards", {"level_ce_input_base": "logits"}, None),
+    "sigsum": ("the defaults, pseudo-labels by σ(path sum) > 0.5 (the reference)", {"pseudo_label_rule": "path-sum"}, "sig"),
+    "hybsum": ("logits in the base step and pseudo-labels by σ(path sum)", {"level_ce_input_base": "logits", "pseudo_label_rule": "path-sum"}, "hyb"),
+}
+
+
+def experiment(variant: str, protocol: str, seed: int) -> Experiment:
+    _, options, base = VARIANTS[variant]
+    return Experiment(f"{variant}_{protocol}_s{seed}", protocol, "topics", seed, (),
+                      {"method_options": options} if options else {}, f"{base}_{protocol}_s{seed}" if base else None)
+
+
+def holdout_and_val(metrics: dict) -> dict[str, float | None]:
+    steps = metrics["steps"]
+    first, last = steps[min(steps, key=int)], steps[max(steps, key=int)]
+    return {"base_step0": first["holdout"]["miou_base"], "all": last["holdout"]["miou_all"],
+            "novel": last["holdout"]["miou_novel"], "val_all": last["val"]["miou_all"]}
+
+
+def report(results: dict[str, dict], args) -> str:
+    lines = [
+        "# Per-level CE input of the base step, paper-tables scale",
+        "",
+        f"`benchmarks/base_ce_input.py`, the paper tables' full mode (128×256 scenes, 64×128 crops, {FULL.epochs_base} + "
+        f"{FULL.epochs_incremental} epochs), seeds {' '.join(map(str, args.seeds))}; mIoU (%), mean ± std over seeds; "
+        f"{platform_line()}. Holdout (the held-out 20 % of the training images) chooses defaults; val is for reference.",
+        "",
+        "| protocol | variant | holdout: base after step 0 | holdout: all (last step) | holdout: novel (last step) | val: all (last step) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for protocol in args.protocols:
+        for variant in args.variants:
+            rows = [results.get(experiment(variant, protocol, seed).name) for seed in args.seeds]
+            rows = [r for r in rows if r is not None]
+            if not rows:
+                continue
+            cells = [fmt([r[key] for r in rows]) for key in ("base_step0", "all", "novel", "val_all")]
+            lines.append(f"| {protocol} | {variant} [{len(rows)}]: {VARIANTS[variant][0]} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--data", type=Path, help="the paper tables' synthetic data (default: generated under OUT)")
+    parser.add_argument("--protocols", nargs="+", default=list(PROTOCOLS), choices=PROTOCOLS)
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1])
+    parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
+    parser.add_argument("--jobs", type=int, default=1, help="runs side by side, 1 thread each")
+    parser.add_argument("--report", type=Path, help="Markdown file to write (a .json with every run's metrics beside it)")
+    args = parser.parse_args()
+
+    data = args.data or args.out / "data"
+    if not args.data and not (data / "synthetic.json").is_file():
+        from topics.data.synthetic import DataFormat, SyntheticConfig, generate_synthetic
+
+        generate_synthetic(data, SyntheticConfig(train=FULL.train, val=FULL.val, height=FULL.height, width=FULL.width, seed=0,
+                                                   format=DataFormat(FULL.dataset)), overwrite=True)
+    check_image_size(data, FULL)
+    log = lambda text: print(text, flush=True)  # noqa: E731
+    planned = [experiment(v, p, s) for s in args.seeds for p in args.protocols for v in args.variants]
+    # a variant that reuses another's step 0 runs after it (and trains that step itself if it is not planned)
+    phases = [[e for e in planned if e.base_from is None], [e for e in planned if e.base_from is not None]]
+    metrics: dict[str, dict] = {}
+    with ThreadPoolExecutor(max(1, args.jobs)) as pool:
+        for phase in phases:
+            for e, result in zip(phase, pool.map(lambda e: run(e, data, args.out, FULL, log, threads=1), phase)):
+                if result is not None:
+                    metrics[e.name] = result
+    results = {name: holdout_and_val(m) for name, m in metrics.items()}
+    text = report(results, args)
+    print(text)
+    if args.report:
+        from topics.files import atomic_write_text
+
+        atomic_write_text(args.report, text)
+        atomic_write_text(args.report.with_suffix(".json"), json.dumps({"summary": results, "metrics": metrics}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
