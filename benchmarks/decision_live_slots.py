@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-SCORES = "hierarchy/scores"
-QUAD_SLOTS_BY_MEAN = 3
+from topics.export.fold import SCORES
+from topics.trainer.decision import QUAD_SLOTS_BY_MEAN
 
 
 def quad_slot_corners(scores: np.ndarray) -> np.ndarray:
