@@ -182,6 +182,21 @@ def write_preset(path: Path, preset: dict) -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
+def train_arguments(experiment: Experiment, data: Path, folder: Path, mode: Mode, threads: int) -> list[str]:
+    """The ``topics-train`` arguments of one experiment (its preset, if any, written into ``folder``)."""
+    args = ["--data", str(data), "--out", str(folder), "--dataset", mode.dataset, "--protocol", experiment.protocol,
+            "--method", experiment.method, "--seed", str(experiment.seed), "--epochs-base", str(mode.epochs_base),
+            "--epochs-incremental", str(mode.epochs_incremental), "--crop", mode.crop, "--threads", str(threads),
+            *experiment.options]
+    if experiment.method in EUCLIDEAN and "--head" not in experiment.options:
+        args += ["--head", "euclidean"]
+    if experiment.preset:
+        folder.mkdir(parents=True, exist_ok=True)
+        write_preset(folder / "preset.toml", experiment.preset)
+        args += ["--config", str(folder / "preset.toml")]
+    return args
+
+
 def run(experiment: Experiment, data: Path, out: Path, mode: Mode, log, threads: int) -> dict | None:
     """The experiment's metrics, training it unless a finished run is on disk; None if it failed."""
     folder = out / "runs" / experiment.name
@@ -193,16 +208,7 @@ def run(experiment: Experiment, data: Path, out: Path, mode: Mode, log, threads:
         source = out / "runs" / experiment.base_from / "step0.pt"
         if source.is_file():
             shutil.copy(source, folder / "step0.pt")
-    cmd = [str(Path(sys.executable).parent / "topics-train"), "--data", str(data), "--out", str(folder), "--dataset", mode.dataset,
-           "--protocol", experiment.protocol,
-           "--method", experiment.method, "--seed", str(experiment.seed), "--epochs-base", str(mode.epochs_base),
-           "--epochs-incremental", str(mode.epochs_incremental), "--crop", mode.crop, "--threads", str(threads),
-           *experiment.options]
-    if experiment.method in EUCLIDEAN and "--head" not in experiment.options:
-        cmd += ["--head", "euclidean"]
-    if experiment.preset:
-        write_preset(folder / "preset.toml", experiment.preset)
-        cmd += ["--config", str(folder / "preset.toml")]
+    cmd = [str(Path(sys.executable).parent / "topics-train"), *train_arguments(experiment, data, folder, mode, threads)]
     start = time.perf_counter()
     log(f"running {experiment.name}")
     result = subprocess.run(cmd, capture_output=True, text=True)
@@ -218,9 +224,10 @@ def run(experiment: Experiment, data: Path, out: Path, mode: Mode, log, threads:
     return json.loads(metrics.read_text())
 
 
-def earlier_metrics(source: Path, described: dict, without_seeds) -> dict[str, dict]:
-    """Per-run metrics of an earlier run's results.json (e.g. a committed report's), whose mode must
-    be this command's, seeds aside: run folders do not outlive a session, the committed results do."""
+def earlier_runs(source: Path, described: dict, without_seeds) -> tuple[dict[str, dict], dict[str, dict]]:
+    """Per-run metrics and recorded configurations of an earlier run's results.json (e.g. a committed
+    report's), whose mode must be this command's, seeds aside: run folders do not outlive a session,
+    the committed results do."""
     try:
         earlier = json.loads(source.read_text())
     except (OSError, ValueError) as exc:
@@ -229,23 +236,65 @@ def earlier_metrics(source: Path, described: dict, without_seeds) -> dict[str, d
         raise SystemExit(f"error: {source} holds no per-run metrics (written before --resume-from existed); rerun those runs instead")
     if without_seeds(earlier["mode"]) != described:
         raise SystemExit(f"error: {source} holds runs of another mode than this command's; use the same options")
-    return earlier["metrics"]
+    return earlier["metrics"], earlier.get("configs", {})
 
 
-def restore_runs(metrics: dict[str, dict], out: Path, experiments: list[Experiment]) -> int:
-    """Mark the planned runs that ``metrics`` holds as finished under OUT/runs/, so that only the
-    missing ones train; the number restored."""
+def to_restore(metrics: dict[str, dict], out: Path, experiments: list[Experiment]) -> list[Experiment]:
+    """The planned runs that ``metrics`` holds and OUT/runs/ has not finished."""
+    return [e for e in experiments if e.name in metrics and not (out / "runs" / e.name / "done").is_file()]
+
+
+def check_restored_configs(experiments: list[Experiment], configs: dict[str, dict], data: Path, out: Path, mode: Mode,
+                           threads: int, log) -> None:
+    """Refuse to restore runs whose recorded configuration (their ``run.json``) is not what this code
+    would train for them now, e.g. runs made under TOPICS defaults that have changed since. The
+    training precision is only reported: it follows the CPU that trained the run."""
+    from typer.testing import CliRunner
+
+    from topics.trainer.cli import train_app
+    from topics.trainer.run_folder import RESULT_NEUTRAL, first_difference
+
+    def result_settings(config: dict) -> dict:
+        schedule = {k: v for k, v in config.get("schedule", {}).items() if k not in (*RESULT_NEUTRAL, "precision")}
+        return {**config, "schedule": schedule}
+
+    unrecorded, precisions, runner = [], {}, CliRunner()
+    for experiment in experiments:
+        recorded = configs.get(experiment.name)
+        if recorded is None:
+            unrecorded.append(experiment.name)
+            continue
+        folder = out / "runs" / experiment.name
+        resolved = runner.invoke(train_app, [*train_arguments(experiment, data, folder, mode, threads), "--dry-run"])
+        if resolved.exit_code != 0:
+            raise SystemExit(f"error: cannot resolve the configuration of {experiment.name}: {resolved.output.strip()}")
+        diff = first_difference(result_settings(recorded), result_settings(json.loads(resolved.output)))
+        if diff:
+            raise SystemExit(f"error: --resume-from: {experiment.name} was trained with another configuration ({diff}); "
+                             "retrain it (drop --resume-from, or delete it from that file)")
+        precision = recorded.get("schedule", {}).get("precision", "fp32")
+        precisions[precision] = precisions.get(precision, 0) + 1
+    if precisions:
+        log(f"--resume-from: configurations of {sum(precisions.values())} run(s) match this code's; trained in "
+            + ", ".join(f"{p} ({n})" for p, n in sorted(precisions.items())))
+    if unrecorded:
+        log(f"--resume-from: {len(unrecorded)} run(s) have no recorded configuration (a results.json from before "
+            "configurations were recorded): restored unchecked")
+
+
+def restore_runs(metrics: dict[str, dict], configs: dict[str, dict], out: Path, experiments: list[Experiment]) -> int:
+    """Mark ``experiments`` finished under OUT/runs/ with their ``metrics`` (and recorded ``run.json``),
+    so that only the missing runs train; the number restored."""
     from topics.files import atomic_write_text
 
-    restored = 0
     for experiment in experiments:
         folder = out / "runs" / experiment.name
-        if experiment.name in metrics and not (folder / "done").is_file():
-            folder.mkdir(parents=True, exist_ok=True)
-            atomic_write_text(folder / "metrics.json", json.dumps(metrics[experiment.name]))
-            atomic_write_text(folder / "done", "restored by --resume-from\n")
-            restored += 1
-    return restored
+        folder.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(folder / "metrics.json", json.dumps(metrics[experiment.name]))
+        if experiment.name in configs:
+            atomic_write_text(folder / "run.json", json.dumps(configs[experiment.name], indent=1))
+        atomic_write_text(folder / "done", "restored by --resume-from\n")
+    return len(experiments)
 
 
 def final(metrics: dict) -> dict:
@@ -466,7 +515,7 @@ def main() -> None:
     described = without_seeds(json.loads(json.dumps(vars(mode), default=list)))
     if stamp.is_file() and without_seeds(json.loads(stamp.read_text())) != described:
         raise SystemExit(f"error: {args.out} holds runs of another mode ({stamp.read_text()}); use another --out")
-    earlier = earlier_metrics(args.resume_from, described, without_seeds) if args.resume_from else {}
+    earlier, earlier_configs = earlier_runs(args.resume_from, described, without_seeds) if args.resume_from else ({}, {})
     stamp.write_text(json.dumps(described, sort_keys=True))
     log = lambda text: print(f"[{time.strftime('%H:%M:%S')}] {text}", flush=True)  # noqa: E731
     data = args.data or args.out / "data"
@@ -480,10 +529,12 @@ def main() -> None:
     if mode.ablations:
         experiments += [e for rows in ablations(mode).values() for _, e in rows]
     unique = list({e.name: e for e in experiments}.values())
-    if args.resume_from:
-        log(f"restored {restore_runs(earlier, args.out, unique)} finished run(s) from {args.resume_from}")
     jobs = max(1, args.jobs)
     threads = max(1, (os.cpu_count() or 1) // jobs)
+    if args.resume_from:
+        restorable = to_restore(earlier, args.out, unique)
+        check_restored_configs(restorable, earlier_configs, data, args.out, mode, threads, log)
+        log(f"restored {restore_runs(earlier, earlier_configs, args.out, restorable)} finished run(s) from {args.resume_from}")
     results: dict = {}
     # Experiments that reuse another's base step wait until the first wave has trained it.
     for wave in ([e for e in unique if not e.base_from], [e for e in unique if e.base_from]):
@@ -499,11 +550,14 @@ def main() -> None:
     write_report(args.out, mode, results, args, plots, claim_rows, notes)
     # "metrics" holds the per-step metrics of every finished run in the folder (those of more seeds
     # included), so that --resume-from can continue from this file alone
-    finished = {folder.name: json.loads((folder / "metrics.json").read_text()) for folder in sorted((args.out / "runs").iterdir())
-                if (folder / "done").is_file() and (folder / "metrics.json").is_file()}
+    finished = [folder for folder in sorted((args.out / "runs").iterdir())
+                if (folder / "done").is_file() and (folder / "metrics.json").is_file()]
+    metrics = {folder.name: json.loads((folder / "metrics.json").read_text()) for folder in finished}
+    # "configs" holds each run's run.json, so that --resume-from can check them against the code of the day
+    configs = {folder.name: json.loads((folder / "run.json").read_text()) for folder in finished if (folder / "run.json").is_file()}
     (args.out / "results.json").write_text(json.dumps({"mode": vars(mode), "claims": claim_rows,
                                                        "final": {k: final(v) for k, v in results.items()},
-                                                       "metrics": {**finished, **results}}, indent=1, default=list))
+                                                       "metrics": {**metrics, **results}, "configs": configs}, indent=1, default=list))
     log(f"wrote {args.out / 'report.md'}")
 
 
