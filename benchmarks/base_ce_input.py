@@ -17,12 +17,11 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from paper_tables import FULL, PROTOCOLS, Experiment, check_image_size, fmt, platform_line, run  # noqa: E402
+from paper_tables import FULL, PROTOCOLS, Experiment, benchmark_data, fmt, platform_line, run, run_in_waves  # noqa: E402
 
 # name -> (description, method options, the variant whose step 0 it reuses)
 VARIANTS: dict[str, tuple[str, dict, str | None]] = {
@@ -79,23 +78,13 @@ def main() -> None:
     parser.add_argument("--report", type=Path, help="Markdown file to write (a .json with every run's metrics beside it)")
     args = parser.parse_args()
 
-    data = args.data or args.out / "data"
-    if not args.data and not (data / "synthetic.json").is_file():
-        from topics.data.synthetic import DataFormat, SyntheticConfig, generate_synthetic
-
-        generate_synthetic(data, SyntheticConfig(train=FULL.train, val=FULL.val, height=FULL.height, width=FULL.width, seed=0,
-                                                   format=DataFormat(FULL.dataset)), overwrite=True)
-    check_image_size(data, FULL)
+    data = benchmark_data(args.data, args.out, FULL)
     log = lambda text: print(text, flush=True)  # noqa: E731
     planned = [experiment(v, p, s) for s in args.seeds for p in args.protocols for v in args.variants]
     # a variant that reuses another's step 0 runs after it (and trains that step itself if it is not planned)
     phases = [[e for e in planned if e.base_from is None], [e for e in planned if e.base_from is not None]]
-    metrics: dict[str, dict] = {}
-    with ThreadPoolExecutor(max(1, args.jobs)) as pool:
-        for phase in phases:
-            for e, result in zip(phase, pool.map(lambda e: run(e, data, args.out, FULL, log, threads=1), phase)):
-                if result is not None:
-                    metrics[e.name] = result
+    metrics = run_in_waves(phases, lambda e: run(e, data, args.out, FULL, log, threads=1), args.jobs)
+    metrics = {name: m for name, m in metrics.items() if m is not None}
     results = {name: holdout_and_val(m) for name, m in metrics.items()}
     text = report(results, args)
     print(text)

@@ -460,6 +460,31 @@ def write_report(out: Path, mode: Mode, results: dict, args, plots: list[str], c
     (out / "report.md").write_text("\n".join(lines) + "\n")
 
 
+def benchmark_data(data: Path | None, out: Path, mode: Mode) -> Path:
+    """The dataset a mode's runs train on: ``data`` as given, else OUT/data, the mode's synthetic
+    scenes, rendered on first use; checked against the mode's image size and format."""
+    if data is None:
+        data = out / "data"
+        if not (data / "synthetic.json").is_file():
+            from topics.data.synthetic import DataFormat, SyntheticConfig, generate_synthetic
+
+            generate_synthetic(data, SyntheticConfig(train=mode.train, val=mode.val, height=mode.height, width=mode.width, seed=0,
+                                                       format=DataFormat(mode.dataset)), overwrite=True)
+    check_image_size(data, mode)
+    return data
+
+
+def run_in_waves(waves: list[list], train, jobs: int, name=lambda item: item.name) -> dict[str, dict | None]:
+    """``train(item)`` for every item, ``jobs`` side by side, one wave after the other (a wave's runs
+    may reuse the base steps of the waves before it); the metrics by ``name(item)``, None if it failed."""
+    results: dict[str, dict | None] = {}
+    for wave in waves:
+        with ThreadPoolExecutor(max(1, jobs)) as pool:
+            for item, metrics in zip(wave, pool.map(train, wave)):
+                results[name(item)] = metrics
+    return results
+
+
 def check_image_size(data: Path, mode: Mode) -> None:
     """Stop, in one line, when a given synthetic dataset was rendered at another size or format than the mode's."""
     stamp = data / "synthetic.json"
@@ -518,13 +543,7 @@ def main() -> None:
     earlier, earlier_configs = earlier_runs(args.resume_from, described, without_seeds) if args.resume_from else ({}, {})
     stamp.write_text(json.dumps(described, sort_keys=True))
     log = lambda text: print(f"[{time.strftime('%H:%M:%S')}] {text}", flush=True)  # noqa: E731
-    data = args.data or args.out / "data"
-    if not args.data and not (data / "synthetic.json").is_file():
-        from topics.data.synthetic import DataFormat, SyntheticConfig, generate_synthetic
-
-        generate_synthetic(data, SyntheticConfig(train=mode.train, val=mode.val, height=mode.height, width=mode.width, seed=0,
-                                                   format=DataFormat(mode.dataset)), overwrite=True)
-    check_image_size(data, mode)
+    data = benchmark_data(args.data, args.out, mode)
     experiments = main_experiments(mode)
     if mode.ablations:
         experiments += [e for rows in ablations(mode).values() for _, e in rows]
@@ -535,12 +554,9 @@ def main() -> None:
         restorable = to_restore(earlier, args.out, unique)
         check_restored_configs(restorable, earlier_configs, data, args.out, mode, threads, log)
         log(f"restored {restore_runs(earlier, earlier_configs, args.out, restorable)} finished run(s) from {args.resume_from}")
-    results: dict = {}
     # Experiments that reuse another's base step wait until the first wave has trained it.
-    for wave in ([e for e in unique if not e.base_from], [e for e in unique if e.base_from]):
-        with ThreadPoolExecutor(jobs) as pool:
-            for experiment, metrics in zip(wave, pool.map(lambda e: run(e, data, args.out, mode, log, threads), wave)):
-                results[experiment.name] = metrics
+    results = run_in_waves([[e for e in unique if not e.base_from], [e for e in unique if e.base_from]],
+                           lambda e: run(e, data, args.out, mode, log, threads), jobs)
     failed = [name for name, metrics in results.items() if metrics is None]
     if failed:
         raise SystemExit(f"error: {len(failed)} experiment(s) failed ({', '.join(failed)}); see the log, fix, rerun to resume")
