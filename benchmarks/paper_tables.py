@@ -487,6 +487,8 @@ def run_in_waves(waves: list[list], train, jobs: int, name=lambda item: item.nam
 
 def check_image_size(data: Path, mode: Mode) -> None:
     """Stop, in one line, when a given synthetic dataset was rendered at another size or format than the mode's."""
+    if not data.is_dir():
+        raise SystemExit(f"error: {data}: data directory does not exist; omit --data to render the mode's synthetic scenes")
     stamp = data / "synthetic.json"
     if not stamp.is_file():
         return  # real data: its size is what it is
