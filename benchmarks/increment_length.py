@@ -5,9 +5,10 @@ base step shared; scored on the held-out training images, val for reference.
 ``paper/claims_notes.md`` puts TOPICS's deficit on 14-1 and 10-1 down to its new classes: a new
 node needs more iterations than a 6-epoch step gives (12 to 58 here, about 720 in the reference's
 truck step) to become confident before the next step. This measures whether the ranking against
-MiB moves when every method gets longer steps. It does not choose a default: the full mode keeps
-6 incremental epochs so that the whole paper-tables run fits two hours on 2 cores. Runs resume (one
-``topics-train`` folder each under OUT/runs/); the longer runs reuse the 6-epoch run's step 0.
+MiB (or MiB-AWT, see ``--variants``) moves when every method gets longer steps. It does not choose a
+default: the full mode keeps 6 incremental epochs so that the whole paper-tables run fits two hours
+on 2 cores. Runs resume (one ``topics-train`` folder each under OUT/runs/); the longer runs reuse
+the 6-epoch run's step 0.
 
     .venv/bin/python benchmarks/increment_length.py --out runs/inc-len --jobs 2 --decisions \\
         --report benchmarks/results/increment_length.md
@@ -31,6 +32,7 @@ from topics_options import decision_scores, scored  # noqa: E402
 VARIANTS: dict[str, tuple[str, dict, str]] = {
     "topics": ("topics", {}, "topics"),
     "mib": ("mib", {}, "mib"),
+    "mib-awt": ("mib-awt", {}, "mib-awt"),
     "topics-kd10": ("topics", {"distillation_weight": 10.0}, "topics"),  # not in the paper: old-node sigmoid distillation
 }
 TITLE = "Incremental-step length, TOPICS against MiB"
