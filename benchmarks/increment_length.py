@@ -24,7 +24,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from paper_tables import FULL, PROTOCOLS, Experiment, benchmark_data, fmt, platform_line, run, run_in_waves  # noqa: E402
+from paper_tables import FULL, PROTOCOLS, Experiment, benchmark_data, check_image_size, fmt, platform_line, run, run_in_waves  # noqa: E402
 from report_files import write_report  # noqa: E402
 from topics_options import decision_scores, scored  # noqa: E402
 
@@ -149,7 +149,9 @@ def main() -> None:
     text = report(results, args)
     decisions = {}
     if args.decisions:
-        data = data or args.data or args.out / "data"
+        if data is None:  # --no-train: score on the data the runs trained on, which must still be there
+            data = args.data or args.out / "data"
+            check_image_size(data, FULL)
         decisions = {p.experiment.name: scored(args.out / "runs" / p.experiment.name, "decisions", decision_scores, data)
                      for p in plan if p.experiment.method == "topics" and p.experiment.name in metrics}
         text += decision_table(decisions, args)
