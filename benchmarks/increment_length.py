@@ -1,17 +1,21 @@
-"""TOPICS against MiB when the incremental steps are longer: the paper-tables scale with 6 (the
-default), 24 (as many as the base step, the reference's protocol) and 60 incremental epochs, the
-base step shared; scored on the held-out training images, val for reference.
+"""TOPICS against MiB and MiB-AWT when the incremental steps are longer: the paper-tables scale
+with 6 (the full mode's), 24 (as many as the base step, the reference's protocol) or more
+incremental epochs, the base step shared; scored on the held-out training images, val for reference.
 
 ``paper/claims_notes.md`` puts TOPICS's deficit on 14-1 and 10-1 down to its new classes: a new
 node needs more iterations than a 6-epoch step gives (12 to 58 here, about 720 in the reference's
 truck step) to become confident before the next step. This measures whether the ranking against
-MiB (or MiB-AWT, see ``--variants``) moves when every method gets longer steps. It does not choose a
+MiB and MiB-AWT moves when every method gets longer steps. It does not choose a
 default: the full mode keeps 6 incremental epochs so that the whole paper-tables run fits two hours
 on 2 cores. Runs resume (one ``topics-train`` folder each under OUT/runs/); the longer runs reuse
 the 6-epoch run's step 0.
 
     .venv/bin/python benchmarks/increment_length.py --out runs/inc-len --jobs 2 --decisions \\
-        --report benchmarks/results/increment_length.md
+        --report runs/inc-len/report.md
+
+trains the defaults (4 protocols x 3 variants x 2 seeds x 6 and 24 epochs, 48 runs, about 65 min on
+an AVX2 machine with 2 cores); benchmarks/results/README.md has the commands of the committed report,
+which adds 60 epochs and ``topics-kd10`` on 14-1.
 """
 
 from __future__ import annotations
@@ -35,7 +39,8 @@ VARIANTS: dict[str, tuple[str, dict, str]] = {
     "mib-awt": ("mib-awt", {}, "mib-awt"),
     "topics-kd10": ("topics", {"distillation_weight": 10.0}, "topics"),  # not in the paper: old-node sigmoid distillation
 }
-TITLE = "Incremental-step length, TOPICS against MiB"
+BASELINES = {"mib": "MiB", "mib-awt": "MiB-AWT"}  # the report's gap columns, where these variants ran
+TITLE = "Incremental-step length, TOPICS against MiB and MiB-AWT"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -66,18 +71,20 @@ def summary(metrics: dict) -> dict[str, float | None]:
 
 
 def report(results: dict[str, dict], args) -> str:
+    baselines = [b for b in BASELINES if b in args.variants]
     lines = [
         f"`benchmarks/increment_length.py`, the paper tables' full mode (128×256 scenes, 64×128 crops, {FULL.epochs_base} base "
         f"epochs) with {', '.join(map(str, args.epochs))} incremental epochs; every run of a method, protocol and seed shares "
         f"the base step of its {FULL.epochs_incremental}-epoch run. mIoU (%) after the last step, mean ± std over seeds "
         f"{' '.join(map(str, args.seeds))}; {platform_line()}. Holdout is the held-out 20 % of the training images; val is "
         "for reference. \"After their own step\": the mean IoU of each step's new classes right after that step (what the step "
-        "learned, before later steps could make it forgotten). The last column is the difference to MiB of holdout "
-        "all-class mIoU, per seed. `topics-kd10` is TOPICS with old-node sigmoid distillation on the pixels a step labels "
+        "learned, before later steps could make it forgotten). The last columns are the differences to MiB and MiB-AWT "
+        "of holdout all-class mIoU, per seed. `topics-kd10` is TOPICS with old-node sigmoid distillation on the pixels a step labels "
         "background, weight 10 (`distillation_weight`, not in the paper).",
         "",
-        "| protocol | incremental epochs | variant | holdout: all | holdout: base | holdout: novel | holdout: new classes after their own step | val: all | − MiB (holdout all, per seed) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| protocol | incremental epochs | variant | holdout: all | holdout: base | holdout: novel | holdout: new classes after their own step | val: all | "
+        + " | ".join(f"− {BASELINES[b]} (holdout all, per seed)" for b in baselines) + " |",
+        "|---|---|---|---|---|---|---|---|" + "---|" * len(baselines),
     ]
     for protocol in args.protocols:
         for epochs in args.epochs:
@@ -87,9 +94,10 @@ def report(results: dict[str, dict], args) -> str:
                 if not rows:
                     continue
                 cells = [fmt([r[key] for r in rows]) for key in ("all", "base", "novel", "novel_own_step", "val_all")]
-                gaps = [f"{t['all'] - b['all']:+.2f}" for t, b in zip(by_variant[variant], by_variant.get("mib", [])) if t and b]
-                gap = " / ".join(gaps) if variant != "mib" else ""
-                lines.append(f"| {protocol} | {epochs} | {variant} [{len(rows)}] | " + " | ".join(cells) + f" | {gap} |")
+                for baseline in baselines:
+                    gaps = [f"{t['all'] - b['all']:+.2f}" for t, b in zip(by_variant[variant], by_variant[baseline]) if t and b]
+                    cells.append(" / ".join(gaps) if variant != baseline else "")
+                lines.append(f"| {protocol} | {epochs} | {variant} [{len(rows)}] | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -115,11 +123,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--data", type=Path, help="the paper tables' synthetic data (default: generated under OUT)")
-    parser.add_argument("--protocols", nargs="+", default=["14-1", "10-1"], choices=PROTOCOLS)
+    parser.add_argument("--protocols", nargs="+", default=list(PROTOCOLS), choices=PROTOCOLS)
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1])
-    parser.add_argument("--epochs", nargs="+", type=int, default=[FULL.epochs_incremental, 24, 60],
+    parser.add_argument("--epochs", nargs="+", type=int, default=[FULL.epochs_incremental, 24],
                         help=f"incremental epochs to compare ({FULL.epochs_incremental}, the full mode's, always runs: the others reuse its step 0)")
-    parser.add_argument("--variants", nargs="+", default=["topics", "mib"], choices=list(VARIANTS))
+    parser.add_argument("--variants", nargs="+", default=["topics", "mib", "mib-awt"], choices=list(VARIANTS))
     parser.add_argument("--jobs", type=int, default=1, help="runs side by side, 1 thread each")
     parser.add_argument("--report", type=Path, help="Markdown file to write (a .json with every run's metrics beside it)")
     parser.add_argument("--no-train", action="store_true", help="report the finished runs under OUT only")
