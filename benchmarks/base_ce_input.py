@@ -21,7 +21,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from paper_tables import FULL, PROTOCOLS, Experiment, benchmark_data, fmt, platform_line, run, run_in_waves  # noqa: E402
+from paper_tables import FULL, Experiment, add_comparison_options, benchmark_data, fmt, platform_line, run, run_in_waves  # noqa: E402
 
 # name -> (description, method options, the variant whose step 0 it reuses)
 VARIANTS: dict[str, tuple[str, dict, str | None]] = {
@@ -69,13 +69,8 @@ def report(results: dict[str, dict], args) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, required=True)
-    parser.add_argument("--data", type=Path, help="the paper tables' synthetic data (default: generated under OUT)")
-    parser.add_argument("--protocols", nargs="+", default=list(PROTOCOLS), choices=PROTOCOLS)
-    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1])
+    add_comparison_options(parser)
     parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
-    parser.add_argument("--jobs", type=int, default=1, help="runs side by side, 1 thread each")
-    parser.add_argument("--report", type=Path, help="Markdown file to write (a .json with every run's metrics beside it)")
     args = parser.parse_args()
 
     data = benchmark_data(args.data, args.out, FULL)

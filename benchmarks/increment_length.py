@@ -28,7 +28,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from paper_tables import FULL, PROTOCOLS, Experiment, benchmark_data, check_image_size, fmt, platform_line, run, run_in_waves  # noqa: E402
+from paper_tables import FULL, Experiment, add_comparison_options, benchmark_data, check_image_size, fmt, platform_line, run, run_in_waves  # noqa: E402
 from report_files import write_report  # noqa: E402
 from topics_options import decision_scores, scored  # noqa: E402
 
@@ -121,15 +121,10 @@ def decision_table(decisions: dict[str, dict], args) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, required=True)
-    parser.add_argument("--data", type=Path, help="the paper tables' synthetic data (default: generated under OUT)")
-    parser.add_argument("--protocols", nargs="+", default=list(PROTOCOLS), choices=PROTOCOLS)
-    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1])
+    add_comparison_options(parser)
     parser.add_argument("--epochs", nargs="+", type=int, default=[FULL.epochs_incremental, 24],
                         help=f"incremental epochs to compare ({FULL.epochs_incremental}, the full mode's, always runs: the others reuse its step 0)")
     parser.add_argument("--variants", nargs="+", default=["topics", "mib", "mib-awt"], choices=list(VARIANTS))
-    parser.add_argument("--jobs", type=int, default=1, help="runs side by side, 1 thread each")
-    parser.add_argument("--report", type=Path, help="Markdown file to write (a .json with every run's metrics beside it)")
     parser.add_argument("--no-train", action="store_true", help="report the finished runs under OUT only")
     parser.add_argument("--decisions", action="store_true",
                         help="also score the TOPICS runs' last checkpoints under both decision rules (kept in each run folder)")

@@ -474,6 +474,17 @@ def benchmark_data(data: Path | None, out: Path, mode: Mode) -> Path:
     return data
 
 
+def add_comparison_options(parser) -> None:
+    """The options shared by the scripts that compare variants at the full mode's scale, two seeds per
+    protocol (``base_ce_input.py``, ``increment_length.py``)."""
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--data", type=Path, help="the paper tables' synthetic data (default: generated under OUT)")
+    parser.add_argument("--protocols", nargs="+", default=list(PROTOCOLS), choices=PROTOCOLS)
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1])
+    parser.add_argument("--jobs", type=int, default=1, help="runs side by side, 1 thread each")
+    parser.add_argument("--report", type=Path, help="Markdown file to write (a .json with every run's metrics beside it)")
+
+
 def run_in_waves(waves: list[list], train, jobs: int, name=lambda item: item.name) -> dict[str, dict | None]:
     """``train(item)`` for every item, ``jobs`` side by side, one wave after the other (a wave's runs
     may reuse the base steps of the waves before it); the metrics by ``name(item)``, None if it failed."""
