@@ -1,12 +1,13 @@
 """The per-level CE on logits in the base step only (``level_ce_input_base = "logits"``), at the
-paper-tables scale, against the defaults, under both pseudo-label rules; scored on the held-out
+paper-tables scale, against the defaults, under both pseudo-label rules and with per-class median
+pseudo-label thresholds (``pseudo_threshold_rule = "class-median"``); scored on the held-out
 training images (what chooses defaults), val for reference.
 
 On the demo schedule the per-level CE on logits lifts TOPICS's base step by 3-4.6 pp
 (``topics_options_demo.md``) while the default (sigmoids) ends the increments higher at this scale
 (``paper/claims_notes.md``); this asks whether logits in the base step and sigmoids afterwards gets
-both. Runs resume (one ``topics-train`` folder each under OUT/runs/); the ``*sum`` variants reuse
-their base variant's step 0.
+both. Runs resume (one ``topics-train`` folder each under OUT/runs/); the ``*sum`` and ``*med``
+variants reuse their base variant's step 0.
 
     .venv/bin/python benchmarks/base_ce_input.py --out runs/base-ce --jobs 2 \\
         --report benchmarks/results/base_ce_input.md
@@ -29,6 +30,9 @@ VARIANTS: dict[str, tuple[str, dict, str | None]] = {
     "hyb": ("per-level CE on logits in the base step, on sigmoids afterwards", {"level_ce_input_base": "logits"}, None),
     "sigsum": ("the defaults, pseudo-labels by σ(path sum) > 0.5 (the reference)", {"pseudo_label_rule": "path-sum"}, "sig"),
     "hybsum": ("logits in the base step and pseudo-labels by σ(path sum)", {"level_ce_input_base": "logits", "pseudo_label_rule": "path-sum"}, "hyb"),
+    "sigmed": ("the defaults, per-class median pseudo-label thresholds (PLOP's), capped at 0.5", {"pseudo_threshold_rule": "class-median"}, "sig"),
+    "hybmed": ("logits in the base step and per-class median pseudo-label thresholds (PLOP's), capped at 0.5",
+               {"level_ce_input_base": "logits", "pseudo_threshold_rule": "class-median"}, "hyb"),
 }
 
 

@@ -38,6 +38,7 @@ VARIANTS: dict[str, tuple[str, dict, str]] = {
     "mib": ("mib", {}, "mib"),
     "mib-awt": ("mib-awt", {}, "mib-awt"),
     "topics-kd10": ("topics", {"distillation_weight": 10.0}, "topics"),  # not in the paper: old-node sigmoid distillation
+    "topics-median": ("topics", {"pseudo_threshold_rule": "class-median"}, "topics"),  # PLOP's per-class median threshold, capped at 0.5
 }
 BASELINES = {"mib": "MiB", "mib-awt": "MiB-AWT"}  # the report's gap columns, where these variants ran
 TITLE = "Incremental-step length, TOPICS against MiB and MiB-AWT"
@@ -80,10 +81,12 @@ def report(results: dict[str, dict], args) -> str:
         "for reference. \"After their own step\": the mean IoU of each step's new classes right after that step (what the step "
         "learned, before later steps could make it forgotten). The last columns are the differences to MiB and MiB-AWT "
         "of holdout all-class mIoU, per seed. `topics-kd10` is TOPICS with old-node sigmoid distillation on the pixels a step labels "
-        "background, weight 10 (`distillation_weight`, not in the paper).",
+        "background, weight 10 (`distillation_weight`, not in the paper); `topics-median` keeps a pseudo-label when its "
+        "probability exceeds min(0.5, the median probability of the background pixels the old model gives that class), PLOP's "
+        "per-class median (`pseudo_threshold_rule = class-median`).",
         "",
-        "| protocol | incremental epochs | variant | holdout: all | holdout: base | holdout: novel | holdout: new classes after their own step | val: all | "
-        + " | ".join(f"− {BASELINES[b]} (holdout all, per seed)" for b in baselines) + " |",
+        "| protocol | incremental epochs | variant | holdout: all | holdout: base | holdout: novel | holdout: new classes after their own step | val: all |"
+        + "".join(f" − {BASELINES[b]} (holdout all, per seed) |" for b in baselines),
         "|---|---|---|---|---|---|---|---|" + "---|" * len(baselines),
     ]
     for protocol in args.protocols:

@@ -119,12 +119,15 @@ def decide_at(logits: Tensor, size: tuple[int, int], decode: Tensor, candidates:
 
 
 def pseudo_labels(labels: Tensor, old_logits: Tensor, decode: Tensor, candidates: Tensor, threshold: float = 0.5,
-                  rule: DecisionRule = DecisionRule.PATH_PRODUCT) -> Tensor:
+                  rule: DecisionRule = DecisionRule.PATH_PRODUCT, log_thresholds: Tensor | None = None) -> Tensor:
     """Background pixels (label 0) take the old model's best class under ``rule`` when its
     probability exceeds ``threshold``, else 255 (ignored); other pixels keep their labels.
 
-    path-product: Π σ(z_a) > τ; path-sum: σ(Σ z_a) > τ (the reference: τ = 0.5, a positive sum)."""
+    path-product: Π σ(z_a) > τ; path-sum: σ(Σ z_a) > τ (the reference: τ = 0.5, a positive sum).
+    ``log_thresholds`` ((C,) log τ_c per old channel, ``pseudo_thresholds``) replaces τ by the
+    threshold of the predicted class."""
     predicted, log_prob = decide(old_logits, decode, candidates, rule)
-    confident = log_prob > math.log(threshold)
+    bound = math.log(threshold) if log_thresholds is None else log_thresholds.to(log_prob.dtype)[predicted]
+    confident = log_prob > bound
     filled = torch.where(confident, predicted, torch.full_like(predicted, IGNORE_INDEX))
     return torch.where(labels == 0, filled, labels)

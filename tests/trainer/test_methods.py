@@ -201,7 +201,8 @@ def test_joint_trains_as_many_iterations_as_the_whole_incremental_run(config_for
 
 @pytest.mark.parametrize("options", [{"decision": "path-sum", "pseudo_label_rule": "path-sum"},
                                      {"tree_min_ancestors": "top-level", "level_ce_normalisation": "all-pixels"},
-                                     {"level_ce_input": "logits", "level_ce_input_base": "sigmoid"}])
+                                     {"level_ce_input": "logits", "level_ce_input_base": "sigmoid"},
+                                     {"pseudo_threshold_rule": "class-median", "median_images": 2}])
 def test_topics_rule_options_train_a_step_and_are_stored_in_the_checkpoint(options, config_for, topics_terms, tiny_synthetic, tmp_path):
     from topics.trainer.checkpoint import Checkpoint
 

@@ -3,7 +3,9 @@ pseudo-labels, hyperplane-relation distillation (L_rel) and radius preservation 
 
 Step t loss: L_hier(new GT ∪ pseudo-labels) + w_rel·L_rel + w_dist·L_dist, with L_hier =
 5·tree-min + 1·per-level CE. Pseudo-labels replace background pixels by the old model's best class
-when its probability exceeds 0.5 (else the pixel is ignored).
+when its probability exceeds 0.5 (else the pixel is ignored); ``pseudo_threshold_rule =
+"class-median"`` lowers a class's threshold to the median confidence of the pixels the old model
+gives it (PLOP's per-class median, ``topics.trainer.pseudo_thresholds``; not in the paper).
 
 ``distillation_weight`` > 0 adds a term the paper does not have: on the pixels the step labels as
 background, every old node's sigmoid is distilled from the old model, w · Σ_{c old} mean_bg
@@ -41,6 +43,7 @@ from topics.trainer.imprint import imprint_new_classes
 from topics.trainer.methods.base import Method, StepContext
 from topics.trainer.methods.flat_losses import channel_bce
 from topics.trainer.model import NetOutput, SegmentationNet
+from topics.trainer.pseudo_thresholds import PseudoThreshold, class_median_log_thresholds
 from topics.trainer.radius_loss import radius_loss
 from topics.trainer.relation_loss import offset_plane_distances, relation_loss, relation_positives
 
@@ -63,6 +66,8 @@ class TopicsOptions(HierarchyRules):
     pseudo_labels: bool = True
     pseudo_threshold: float = 0.5
     pseudo_label_rule: DecisionRule = DecisionRule.PATH_PRODUCT
+    pseudo_threshold_rule: PseudoThreshold = PseudoThreshold.FIXED  # class-median: PLOP's per-class median, capped at τ
+    median_images: int = 128  # images of the step sampled for the class medians (PLOP's count)
     new_class_init: NewClassInit = NewClassInit.ORIGIN
     imprint_images: int = 64  # images sampled for new_class_init = "imprint"
     imprint_rest_quantile: float = 0.0  # the imprinted node starts negative on this share of other cells (0: the midpoint)
@@ -80,13 +85,15 @@ class TopicsOptions(HierarchyRules):
             raise ConfigError(f"method_options.pseudo_threshold must be in (0, 1), got {self.pseudo_threshold}")
         if not 0 <= self.imprint_rest_quantile < 1:
             raise ConfigError(f"method_options.imprint_rest_quantile must be in [0, 1), got {self.imprint_rest_quantile}")
-        if self.imprint_images < 1:
-            raise ConfigError(f"method_options.imprint_images must be >= 1, got {self.imprint_images}")
+        for name in ("imprint_images", "median_images"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"method_options.{name} must be >= 1, got {getattr(self, name)}")
         if self.relation_top_k < 1:
             raise ConfigError(f"method_options.relation_top_k must be >= 1, got {self.relation_top_k}")
         object.__setattr__(self, "new_class_init", NewClassInit(self.new_class_init))
         object.__setattr__(self, "hierarchical_loss", HierarchicalLoss(self.hierarchical_loss))
         object.__setattr__(self, "pseudo_label_rule", DecisionRule(self.pseudo_label_rule))
+        object.__setattr__(self, "pseudo_threshold_rule", PseudoThreshold(self.pseudo_threshold_rule))
 
 
 class Topics(Method):
@@ -108,7 +115,7 @@ class Topics(Method):
         model.grow(parents, self.options.new_class_init, ctx.generator)
 
     def prepare(self, model: SegmentationNet, ctx: StepContext, data: Any) -> None:
-        self.positives = None
+        self.positives, self.log_thresholds = None, None
         if self.options.new_class_init is NewClassInit.IMPRINT and ctx.old_model is not None:
             imprint_new_classes(model, data, ctx.step.new_classes, self.options.imprint_images, self.options.imprint_rest_quantile)
         head = ctx.old_model.head if ctx.old_model is not None else None
@@ -116,6 +123,11 @@ class Topics(Method):
             with torch.no_grad():
                 old = offset_plane_distances(head.offsets, head.normals, c=head.curvature)
             self.positives = relation_positives(old, self.options.relation_top_k)
+        opts = self.options
+        if ctx.old_model is not None and opts.pseudo_labels and opts.pseudo_threshold_rule is PseudoThreshold.CLASS_MEDIAN:
+            self.log_thresholds = class_median_log_thresholds(ctx.old_model, data, ctx.old_decode, ctx.old_candidates,
+                                                              opts.pseudo_label_rule, opts.pseudo_threshold,
+                                                              ctx.previous.num_classes, opts.median_images)
 
     def loss(self, model: SegmentationNet, out: NetOutput, old_out: NetOutput | None, labels: Tensor,
              ctx: StepContext) -> dict[str, Tensor]:
@@ -126,7 +138,7 @@ class Topics(Method):
                 old_logits = old_out.full_logits(labels.shape[-2:])
                 if opts.pseudo_labels:
                     labels = pseudo_labels(labels, old_logits, ctx.old_decode, ctx.old_candidates, opts.pseudo_threshold,
-                                           opts.pseudo_label_rule)
+                                           opts.pseudo_label_rule, self.log_thresholds)
         logits = out.full_logits(labels.shape[-2:])
         terms = self._hierarchy_terms(out, logits, labels, ctx)
         if old_out is None:
