@@ -16,13 +16,17 @@ variants reuse their base variant's step 0.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from paper_tables import FULL, Experiment, add_comparison_options, benchmark_data, fmt, platform_line, run, run_in_waves  # noqa: E402
+from paper_tables import FULL, Experiment, Mode, add_comparison_options, benchmark_data, fmt, platform_line, run, run_in_waves  # noqa: E402
+
+DEMO = dataclasses.replace(FULL, epochs_base=40, epochs_incremental=16, height=256, width=512, crop="128x256")
+"""``--demo-schedule``: the scale and schedule of ``make demo`` (256×512 scenes, 128×256 crops, 40 + 16 epochs)."""
 
 # name -> (description, method options, the variant whose step 0 it reuses)
 VARIANTS: dict[str, tuple[str, dict, str | None]] = {
@@ -49,12 +53,13 @@ def holdout_and_val(metrics: dict) -> dict[str, float | None]:
             "novel": last["holdout"]["miou_novel"], "val_all": last["val"]["miou_all"]}
 
 
-def report(results: dict[str, dict], args) -> str:
+def report(results: dict[str, dict], args, mode: Mode) -> str:
+    title, scale = ("demo schedule", "the demo schedule") if mode == DEMO else ("paper-tables scale", "the paper tables' full mode")
     lines = [
-        "# Per-level CE input of the base step, paper-tables scale",
+        f"# Per-level CE input of the base step, {title}",
         "",
-        f"`benchmarks/base_ce_input.py`, the paper tables' full mode (128×256 scenes, 64×128 crops, {FULL.epochs_base} + "
-        f"{FULL.epochs_incremental} epochs), seeds {' '.join(map(str, args.seeds))}; mIoU (%), mean ± std over seeds; "
+        f"`benchmarks/base_ce_input.py`, {scale} ({mode.height}×{mode.width} scenes, {mode.crop.replace('x', '×')} crops, "
+        f"{mode.epochs_base} + {mode.epochs_incremental} epochs), seeds {' '.join(map(str, args.seeds))}; mIoU (%), mean ± std over seeds; "
         f"{platform_line()}. Holdout (the held-out 20 % of the training images) chooses defaults; val is for reference.",
         "",
         "| protocol | variant | holdout: base after step 0 | holdout: all (last step) | holdout: novel (last step) | val: all (last step) |",
@@ -75,17 +80,19 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_comparison_options(parser)
     parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
+    parser.add_argument("--demo-schedule", action="store_true", help="train at the scale and schedule of make demo instead (256x512, 40 + 16 epochs)")
     args = parser.parse_args()
+    mode = DEMO if args.demo_schedule else FULL
 
-    data = benchmark_data(args.data, args.out, FULL)
+    data = benchmark_data(args.data, args.out, mode)
     log = lambda text: print(text, flush=True)  # noqa: E731
     planned = [experiment(v, p, s) for s in args.seeds for p in args.protocols for v in args.variants]
     # a variant that reuses another's step 0 runs after it (and trains that step itself if it is not planned)
     phases = [[e for e in planned if e.base_from is None], [e for e in planned if e.base_from is not None]]
-    metrics = run_in_waves(phases, lambda e: run(e, data, args.out, FULL, log, threads=1), args.jobs)
+    metrics = run_in_waves(phases, lambda e: run(e, data, args.out, mode, log, threads=1), args.jobs)
     metrics = {name: m for name, m in metrics.items() if m is not None}
     results = {name: holdout_and_val(m) for name, m in metrics.items()}
-    text = report(results, args)
+    text = report(results, args, mode)
     print(text)
     if args.report:
         from topics.files import atomic_write_text

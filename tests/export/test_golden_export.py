@@ -30,7 +30,8 @@ factors moved past its convolution (B and 2√c into its weights) with asinh's S
 the class count's cost); the body unchanged. Then the decision's two Range constants were shared
 (one initializer fewer per pair), the computation unchanged. Then the TOPICS metadata's method
 options gained ``level_ce_input_base`` (null for checkpoints from before; removing that key from the
-metadata gives the previous hash), the graph unchanged.
+metadata gives the previous hash), the graph unchanged. Then they gained ``pseudo_threshold_rule``
+("fixed") and ``median_images`` (128), the same way.
 """
 
 import hashlib
@@ -44,8 +45,8 @@ from topics.export.exporter import ExportConfig, export_checkpoint
 
 GOLDEN = Path(__file__).parents[1] / "fixtures" / "golden"
 EXPECTED = {
-    ("topics-14-1-step1.pt", None): "f2bec28871dd106a35c9b543ceba6df5a626619215023fff8f91204a02ca957a",
-    ("topics-14-1-step1.pt", (48, 80)): "56e35b7f3666ec943b85d505cbe4d53c300ff233a62079e4db48b3dc338611fb",
+    ("topics-14-1-step1.pt", None): "b9810ffc83a7a9f893d39a24844f54dd172b990fe5da6b96cfcf2e0197c5d07f",
+    ("topics-14-1-step1.pt", (48, 80)): "47585dd7ca51dfe2ea5ad3a991c59add332751338c0432872890e1a9aa1d279c",
     ("finetune-14-1-step1.pt", None): "d7d61d2bc931af0e01f722ef0e21c38e16f68c1cf62eb5e4521edd19683c3e4d",
     ("finetune-14-1-step1.pt", (48, 80)): "407090e1da5904ea8327681355380da85e6af2ce5f4342c78dae3dac70ca837a",
 }
