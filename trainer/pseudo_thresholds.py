@@ -17,6 +17,7 @@ from the same rule as the pseudo-labels (``decision.decide``).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from enum import Enum
 from typing import Any
 
@@ -33,18 +34,29 @@ class PseudoThreshold(str, Enum):
 
 
 @torch.no_grad()
-def class_median_log_thresholds(old_model: Any, data: Any, decode: Tensor, candidates: Tensor, rule: DecisionRule,
-                                threshold: float, num_channels: int, images: int) -> Tensor:
-    """(num_channels,) log τ_c over ``images`` evenly spaced items of ``data`` ((image (3, H, W),
-    label (H, W)) pairs; background is label 0), τ_c as in the module docstring."""
-    confidences: list[list[Tensor]] = [[] for _ in range(num_channels)]
+def background_values_by_class(old_model: Any, data: Any, images: int, num_channels: int,
+                               assign: Callable[[Tensor], tuple[Tensor, Tensor]]) -> list[Tensor]:
+    """Per old channel c, the values v(x) of the background pixels x (label 0) that the old model
+    assigns to c, over ``images`` evenly spaced items of ``data`` ((image (3, H, W), label (H, W))
+    pairs): ``assign`` maps the old logits (1, C, H, W) to (channel (1, H, W) long, v (1, H, W)).
+    An empty tensor for a channel never assigned; channels ≥ ``num_channels`` are left out. (What
+    PLOP's and the class-median thresholds take the median of.)"""
+    values: list[list[Tensor]] = [[] for _ in range(num_channels)]
     for index in evenly_spaced_indices(len(data), images):
         image, label = data[index]
-        predicted, log_prob = decide(old_model(image[None]).full_logits(label.shape), decode, candidates, rule)
+        predicted, value = assign(old_model(image[None]).full_logits(label.shape))
         background = label == 0
-        chosen, values = predicted[0][background], log_prob[0][background]
-        for channel in chosen.unique().tolist():
-            confidences[channel].append(values[chosen == channel])
+        chosen, kept = predicted[0][background], value[0][background]
+        for channel in (c for c in chosen.unique().tolist() if c < num_channels):
+            values[channel].append(kept[chosen == channel])
+    return [torch.cat(v) if v else torch.zeros(0) for v in values]
+
+
+def class_median_log_thresholds(old_model: Any, data: Any, decode: Tensor, candidates: Tensor, rule: DecisionRule,
+                                threshold: float, num_channels: int, images: int) -> Tensor:
+    """(num_channels,) log τ_c over ``images`` evenly spaced items of ``data``, τ_c as in the module
+    docstring (torch's median: the lower middle value)."""
+    confidences = background_values_by_class(old_model, data, images, num_channels,
+                                             lambda logits: decide(logits, decode, candidates, rule))
     cap = math.log(threshold)
-    medians = [float(torch.cat(v).median()) if v else cap for v in confidences]
-    return torch.tensor([min(cap, m) for m in medians])
+    return torch.tensor([min(cap, float(v.median())) if len(v) else cap for v in confidences])

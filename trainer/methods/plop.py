@@ -23,13 +23,13 @@ import torch
 from torch import Tensor
 
 from topics.errors import ConfigError
-from topics.evenly_spaced import evenly_spaced_indices
 from topics.label_specs import IGNORE_INDEX
 from topics.trainer.choices import HeadKind
 from topics.trainer.methods.base import FlatMethod, StepContext
 from topics.trainer.methods.flat_losses import cross_entropy
 from topics.trainer.methods.mib import background_init
 from topics.trainer.model import NetOutput, SegmentationNet
+from topics.trainer.pseudo_thresholds import background_values_by_class
 
 SCALES = (1, 2, 4)
 
@@ -85,17 +85,9 @@ class PLOP(FlatMethod):
         self.thresholds = None
         if ctx.old_model is None:
             return
-        num_old = ctx.step.num_old
-        values: list[list[float]] = [[] for _ in range(num_old)]
-        for index in evenly_spaced_indices(len(data), self.options.median_images):
-            image, label = data[index]
-            logits = ctx.old_model(image[None]).full_logits(label.shape)[0:1]
-            entropy, predicted = normalized_entropy(logits)[0], logits[0].argmax(dim=0)
-            background = label == 0
-            for c in range(num_old):
-                chosen = background & (predicted == c)
-                values[c].extend(entropy[chosen].tolist())
-        medians = [float(np.median(v)) if v else 1.0 for v in values]
+        values = background_values_by_class(ctx.old_model, data, self.options.median_images, ctx.step.num_old,
+                                            lambda logits: (logits.argmax(dim=1), normalized_entropy(logits)))
+        medians = [float(np.median(v.double().numpy())) if len(v) else 1.0 for v in values]
         self.thresholds = torch.tensor([max(m, self.options.threshold_floor) for m in medians])
 
     def loss(self, model: SegmentationNet, out: NetOutput, old_out: NetOutput | None, labels: Tensor,
