@@ -2,15 +2,14 @@
 to TOPICS's hierarchical confidence, as an option beside the reference's fixed threshold.
 
 The fixed rule keeps a background pixel's pseudo-label ĉ when p_ĉ > τ (τ = 0.5). A class the old
-model knows but is rarely sure of (a rare class beside a frequent sibling) then loses most of its
-pixels to "ignored" while its sibling keeps its own, and each step shifts it further towards the
-sibling. The class-median rule lowers the threshold of such a class to the median confidence of
-the pixels the old model gives it:
+model predicts but is rarely sure of (on 10-1, car a few steps after it was learned) then loses
+most of its pixels to "ignored" while the classes around it keep theirs. The class-median rule
+lowers the threshold of such a class to the median confidence of the pixels the old model gives it:
 
     τ_c = min(τ, median{ p_c(x) : x background on the step's training images, ĉ(x) = c })
 
-so every class keeps about the surer half of its predicted pixels or more, and a class the old model is
-sure of (median ≥ τ) keeps exactly the fixed rule. A class never predicted keeps τ. p and ĉ come
+so every class keeps about the surer half of its predicted pixels or more, and a class the old
+model is sure of (median ≥ τ) keeps exactly the fixed rule. A class never predicted keeps τ. p and ĉ come
 from the same rule as the pseudo-labels (``decision.decide``).
 """
 
