@@ -44,8 +44,10 @@ sys.path.insert(0, str(Path(__file__).parent))
 from fold_before_after import random_models  # noqa: E402
 
 
-def mixed_quads_argmax(g: GraphBuilder, scores: str, size: str, candidates: int, labels: str | None = None) -> tuple[str, str]:
-    """``restricted_argmax``'s signature and outputs, resolving per pixel only inside mixed quads."""
+def mixed_quads_argmax(g: GraphBuilder, scores: str, size: str, candidates: int, labels: str | None = None,
+                       stride: int | None = None) -> tuple[str, str]:
+    """``restricted_argmax``'s signature and outputs, resolving per pixel only inside mixed quads
+    (``stride`` is None here: the exports compared are dynamic)."""
     one, ax1, minus1 = (g.const(n, np.array([v], np.int64)) for n, v in (("one_i", 1), ("ax1", 1), ("minus1", -1)))
     padded, corners, slots = quad_slots(g, scores, candidates)
     quads = g.op("Shape", [slots])  # (B, K, h + 1, w + 1)

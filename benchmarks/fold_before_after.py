@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib.util
+import inspect
 import json
 import statistics
 import subprocess
@@ -63,7 +64,10 @@ def folded_by(fold):
     """A context in which ``exporter`` writes the head and decision of ``fold`` (None: the working tree's)."""
     if fold is None:
         return contextlib.nullcontext()
-    return mock.patch.multiple(exporter, **{name: getattr(fold, name) for name in ("GraphBuilder", "decision", "euclidean_head", "hyperbolic_head")})
+    replaced = {name: getattr(fold, name) for name in ("GraphBuilder", "decision", "euclidean_head", "hyperbolic_head")}
+    if "periodic_stride" not in inspect.signature(fold.decision).parameters:  # revisions before the periodic blend
+        replaced["decision"] = lambda *args, periodic_stride=None: fold.decision(*args)
+    return mock.patch.multiple(exporter, **replaced)
 
 
 def export_with(fold, model, step, plan) -> bytes:
@@ -72,11 +76,12 @@ def export_with(fold, model, step, plan) -> bytes:
         return exporter.build_onnx(model, step, plan, None).SerializeToString()
 
 
-def random_models():
-    """(name, model, step, plan) of the random-weight trees."""
-    trees = {"h2": load_taxonomy("h2", "cityscapes"), "h6": load_taxonomy("h6", "cityscapes"), "depth4-112": generated_tree(4, round(1.35 * 112), 3, 111),
-             "depth10-150": generated_tree(10, 150, 2)}
-    for name, tree in trees.items():
+def random_models(names: tuple[str, ...] = ("h2", "h6", "depth4-112", "depth10-150")):
+    """(name, model, step, plan) of the random-weight trees of ``names``."""
+    trees = {"h2": lambda: load_taxonomy("h2", "cityscapes"), "h6": lambda: load_taxonomy("h6", "cityscapes"),
+             "depth4-112": lambda: generated_tree(4, round(1.35 * 112), 3, 111), "depth10-150": lambda: generated_tree(10, 150, 2)}
+    for name in names:
+        tree = trees[name]()
         step = one_task_step(tree)
         torch.manual_seed(0)
         yield name, SegmentationNet(ModelConfig(), step.num_classes).eval(), step, plan_decode(step, 0.5, DecisionRule.PATH_SUM)

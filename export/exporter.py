@@ -84,7 +84,7 @@ def build_onnx(model: SegmentationNet, space: ProtocolStep, plan: DecodePlan, st
     else:
         logits = euclidean_head(g, "embedding", head.weight.detach().numpy(), head.bias.detach().numpy())
     hierarchy, output = GraphBuilder("hierarchy"), GraphBuilder("output")
-    decision(hierarchy, output, logits, "image", plan, static_size)
+    decision(hierarchy, output, logits, "image", plan, static_size, periodic_stride=_periodic_stride(graph, static_size, model.config.output_stride))
     for builder in (g, hierarchy, output):
         graph.node.extend(builder.nodes)
         graph.initializer.extend(builder.initializers)
@@ -100,6 +100,16 @@ def build_onnx(model: SegmentationNet, space: ProtocolStep, plan: DecodePlan, st
     proto.doc_string = "topics: taxonomy-aware segmentation (TOPICS), hyperbolic head folded into standard ops"
     _check(proto)
     return proto
+
+
+def _periodic_stride(graph: onnx.GraphProto, static_size: tuple[int, int] | None, stride: int) -> int | None:
+    """``stride`` when the export is static and its size is exactly ``stride`` × the body's
+    ``embedding`` map (the periodic blend of ``fold.restricted_argmax`` applies), else None."""
+    if static_size is None:
+        return None
+    dims = next(o for o in graph.output if o.name == "embedding").type.tensor_type.shape.dim
+    low = tuple(d.dim_value for d in dims[2:])
+    return stride if tuple(static_size) == (stride * low[0], stride * low[1]) else None
 
 
 def _check(proto: onnx.ModelProto) -> None:

@@ -157,10 +157,11 @@ def log_sigmoids(g: GraphBuilder, z: str, *, with_negative: bool = True) -> tupl
 
 
 def decision(hier: GraphBuilder, g: GraphBuilder, logits: str, image: str, plan: DecodePlan,
-             static_size: tuple[int, int] | None) -> dict[str, str]:
+             static_size: tuple[int, int] | None, periodic_stride: int | None = None) -> dict[str, str]:
     """Append the decision: the hierarchy at the output stride (nodes of ``hier``), then the
     restricted upsampling + argmax and the per-pixel outputs (nodes of ``g``); returns the output
-    names.
+    names. ``periodic_stride``: S when the input (static) is exactly S × the score map, else None
+    (see ``restricted_argmax``).
 
     Path sums (the path-sum rule's scores) and path products of σ (the hierarchy) are built one
     tree level at a time (``_Tree``): the logits are gathered once into level order and split by
@@ -180,7 +181,7 @@ def decision(hier: GraphBuilder, g: GraphBuilder, logits: str, image: str, plan:
         scores = hier.op("Conv", [both, hier.const("decode", plan.decode[:, :, None, None])], output=SCORES)
     nodes = _hierarchy_nodes(hier, ordered, plan, tree)
     size = _output_size(g, image, static_size)
-    labels, best = restricted_argmax(g, scores, size, plan.num_candidates, labels="labels")  # (B, H, W) each
+    labels, best = restricted_argmax(g, scores, size, plan.num_candidates, labels="labels", stride=periodic_stride)  # (B, H, W) each
     return {
         "labels": labels,
         "confidence": g.op("Sigmoid" if plan.rule is DecisionRule.PATH_SUM else "Exp", [best], output="confidence"),
@@ -233,20 +234,73 @@ def _hierarchy_nodes(g: GraphBuilder, ordered: str, plan: DecodePlan, tree: _Tre
     return g.op("Reshape", [picked, shape])
 
 
-def restricted_argmax(g: GraphBuilder, scores: str, size: str, candidates: int, labels: str | None = None) -> tuple[str, str]:
+def restricted_argmax(g: GraphBuilder, scores: str, size: str, candidates: int, labels: str | None = None,
+                      stride: int | None = None) -> tuple[str, str]:
     """(B, N, h, w) scores, ``size`` = (H, W) int64 -> (label (B, H, W) int64, named ``labels``, and
     its bilinear score (B, H, W)): ``quad_restricted_max`` in standard ops.
 
-    At the output stride: the edge-padded scores, their 2×2 means (AveragePool) and TopK(3) of
-    those (channels-last), and one ArgMax per cell, edge-padded and sliced to the quads' 4 corners, give the quad's
-    7 slots; two GatherElements on the flattened padded scores read the slots' 4 corner scores as
-    [tl | tr] and [bl | br]. Then the horizontal blend at (h + 1, W) of each as one MatMul
-    (``_column_blend``), the vertical difference at the quads' rows, a row Gather and the vertical
-    blend at (H, W), ArgMax over the 7 slots, and one GatherElements of the slot's candidate. Only
-    the 7 slots reach full resolution. The MatMul and the pooled mean round otherwise than the
-    trainer's a + (b − a)·f and corner sums (in the last bit), so labels can differ from
-    ``quad_restricted_max`` where two candidates tie to within that rounding."""
+    At the output stride, ``quad_slots`` gives each quad's 7 slots; only those reach full
+    resolution, by ``_general_blend``, or by ``_periodic_blend`` when ``stride`` is given: for a
+    static export whose input is exactly stride × its score map (the caller knows both sizes; a
+    dynamic graph cannot choose per run without an If, whose subgraph onnxruntime runs about 1 ms
+    slower than the same nodes inline at 256×512)."""
     padded, _, slots = quad_slots(g, scores, candidates)
+    if stride is None:
+        return _general_blend(g, padded, slots, size, labels)
+    return _periodic_blend(g, padded, slots, size, stride, labels)
+
+
+def _periodic_blend(g: GraphBuilder, padded: str, slots: str, size: str, stride: int, labels: str | None = None) -> tuple[str, str]:
+    """``restricted_argmax`` when H = S·h and W = S·w (S = ``stride``, even): with those sizes
+    ``source_quads`` gives pixel y the quad row q = ⌊(y + S/2)/S⌋ and the weight f_t = (t + 0.5)/S,
+    t = (y + S/2) mod S (exact in float32), and the same along x. So on a grid of (h + 1)·S ×
+    (w + 1)·S pixels, quad (q, r) covering the S × S block at (q·S, r·S), the blends are broadcasts:
+    per slot, each quad's [left, right] pair times the (2, S) weights (one small MatMul) gives its
+    S columns, and top + (bottom − top)·f the S rows. ArgMax over the slots, then the crop by S/2 on
+    each side gives the (H, W) maps; the label is one GatherElements of the slot's candidate. No
+    per-pixel Gather and no (2(w + 1), W) blend matrix; the MatMul rounds a·(1 − f) + b·f, so
+    labels can differ from the trainer's where two candidates tie to within that rounding."""
+    half = stride // 2
+    weights = ((np.arange(stride) + 0.5) / stride).astype(np.float32)
+    last = g.const("last", np.array([-1], np.int64))
+    axes = g.const("axes", np.array([2, 3], np.int64))
+    values = _corner_values(g, padded, slots)  # tl, tr, bl, br: (B, K, h + 1, w + 1) each
+    columns = g.const("column_weights", np.stack([1.0 - weights, weights]))  # (2, S)
+    row_of_pixels = g.const("row_of_pixels", np.array([0, 0, 0, 1, -1], np.int64))  # (B, K, h + 1, 1, (w + 1)·S)
+
+    def across(left: str, right: str) -> str:
+        pair = g.op("Concat", [g.op("Unsqueeze", [left, last]), g.op("Unsqueeze", [right, last])], axis=-1)  # (B, K, h + 1, w + 1, 2)
+        return g.op("Reshape", [g.op("MatMul", [pair, columns]), row_of_pixels])
+
+    top, bottom = across(values[0], values[1]), across(values[2], values[3])
+    rise = g.op("Sub", [bottom, top])
+    blended = g.op("Add", [top, g.op("Mul", [rise, g.const("row_weights", weights.reshape(stride, 1))])])  # (B, K, h + 1, S, (w + 1)·S)
+    pixels_wide = g.op("Slice", [g.op("Shape", [top]), g.const("d4", np.array([4], np.int64)), g.const("d5", np.array([5], np.int64))])
+    grid = g.op("Concat", [g.const("grid_head", np.array([0, 0, -1], np.int64)), pixels_wide], axis=0)
+    blended = g.op("Reshape", [blended, grid])  # (B, K, (h + 1)·S, (w + 1)·S)
+    slot = g.op("ArgMax", [blended], axis=1, keepdims=1)  # (B, 1, (h + 1)·S, (w + 1)·S)
+    best = g.op("GatherElements", [blended, slot], axis=1)
+    start = g.const("crop_start", np.array([half, half], np.int64))
+    end = g.op("Add", [size, start])
+    slot, best = (g.op("Slice", [x, start, end, axes]) for x in (slot, best))  # (B, 1, H, W)
+    zero, unit = g.const("zero_q", np.array(0, np.int64)), g.const("one_q", np.array(1, np.int64))
+    shift, period = g.const("half_stride", np.array(half, np.int64)), g.const("stride_q", np.array(stride, np.int64))
+    rows, cols = (g.op("Div", [g.op("Add", [g.op("Range", [zero, g.op("Squeeze", [_dim(g, size, axis)]), unit]), shift]), period])
+                  for axis in (0, 1))  # (H,) and (W,): each pixel's quad row and column
+    shape = g.op("Shape", [slots])  # (B, K, h + 1, w + 1)
+    plane = g.op("Concat", [_dim(g, shape, 0), _dim(g, size, 0), _dim(g, size, 1)], axis=0)  # (B, H, W)
+    label = _slot_candidates(g, slots, slot, rows, cols, plane, labels)
+    return label, g.op("Reshape", [best, plane])
+
+
+def _general_blend(g: GraphBuilder, padded: str, slots: str, size: str, labels: str | None = None) -> tuple[str, str]:
+    """``restricted_argmax`` at any sizes, from the edge-padded scores and the quads' slots: two
+    GatherElements on the flattened padded scores read the slots' 4 corner scores as [tl | tr] and
+    [bl | br]. Then the horizontal blend at (h + 1, W) of each as one MatMul (``_column_blend``),
+    the vertical difference at the quads' rows, a row Gather and the vertical blend at (H, W),
+    ArgMax over the 7 slots, and one GatherElements of the slot's candidate. The MatMul rounds
+    otherwise than the trainer's a + (b − a)·f (in the last bit), so labels can differ from
+    ``quad_restricted_max`` where two candidates tie to within that rounding."""
     quads = g.op("Shape", [slots])
     (rows, row_weight), (cols, col_weight) = (_source_quads(g, _dim(g, quads, axis), _dim(g, size, axis - 2)) for axis in (2, 3))
     quad_rows = _dim(g, quads, 2)
@@ -262,6 +316,16 @@ def restricted_argmax(g: GraphBuilder, scores: str, size: str, candidates: int, 
     plane = g.op("Concat", [_dim(g, quads, 0), _dim(g, size, 0), _dim(g, size, 1)], axis=0)  # (B, H, W)
     best = g.op("Reshape", [g.op("GatherElements", [blended, slot], axis=1), plane])  # cheaper than ReduceMax over the slots
     return _slot_candidates(g, slots, slot, rows, cols, plane, labels), best
+
+
+def _corner_values(g: GraphBuilder, padded: str, slots: str) -> list[str]:
+    """The slots' scores at their quad's tl, tr, bl, br cell (B, K, h + 1, w + 1) each: the padded
+    scores sliced to each corner and one GatherElements of the slots."""
+    axes = g.const("axes", np.array([2, 3], np.int64))
+    return [g.op("GatherElements", [g.op("Slice", [padded, g.const(f"start{a}{b}", np.array([a, b], np.int64)),
+                                                   g.const(f"end{a}{b}", np.array([END if a else -1, END if b else -1], np.int64)), axes]),
+                                    slots], axis=1)
+            for a in (0, 1) for b in (0, 1)]
 
 
 def quad_slots(g: GraphBuilder, scores: str, candidates: int) -> tuple[str, list[str], str]:

@@ -46,10 +46,12 @@ def test_metadata_describes_classes_nodes_preprocessing_and_parity(tiny_onnx):
     assert all(json.loads(v) is not None for v in props.values())
 
 
-@pytest.mark.parametrize("size", [(64, 128), (48, 96)])
-def test_parity_holds_at_two_input_sizes(tiny_run, tmp_path, size):
-    _, report = export_checkpoint(tiny_run / "step1.pt", tmp_path / "m.onnx", ExportConfig(parity_images=2, static_size=size))
+@pytest.mark.parametrize(("size", "periodic"), [((64, 128), True), ((48, 96), True), ((50, 90), False)])
+def test_parity_holds_at_static_sizes_with_either_blend(tiny_run, tmp_path, size, periodic):
+    # multiples of the output stride (8) get the periodic blend, other sizes the general one
+    proto, report = export_checkpoint(tiny_run / "step1.pt", tmp_path / "m.onnx", ExportConfig(parity_images=2, static_size=size))
     assert report.label_agreement >= 0.999 and report.max_logprob_diff <= 1e-3
+    assert any(i.name == "output/column_weights" for i in proto.graph.initializer) == periodic
     outputs = session(tmp_path / "m.onnx").run(None, {"image": np.zeros((1, *size, 3), np.uint8)})
     assert [o.shape for o in outputs] == [(1, *size)] * 3
 

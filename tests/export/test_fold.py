@@ -93,9 +93,9 @@ def test_euclidean_head_is_a_biased_1x1_convolution():
     np.testing.assert_allclose(out, np.einsum("kd,bdhw->bkhw", w, f) + b[None, :, None, None], rtol=1e-5, atol=1e-5)
 
 
-def restricted_session(candidates: int) -> ort.InferenceSession:
+def restricted_session(candidates: int, stride: int | None = None) -> ort.InferenceSession:
     g = GraphBuilder("output")
-    labels, best = restricted_argmax(g, "scores", "size", candidates)
+    labels, best = restricted_argmax(g, "scores", "size", candidates, stride=stride)
     inputs = [helper.make_tensor_value_info("scores", TensorProto.FLOAT, ["b", candidates, "h", "w"]),
               helper.make_tensor_value_info("size", TensorProto.INT64, [2])]
     outputs = [helper.make_tensor_value_info(labels, TensorProto.INT64, ["b", "H", "W"]),
@@ -115,8 +115,15 @@ def test_restricted_argmax_graph_decides_as_the_trainer(candidates, low, size):
     assert_decides_as_the_trainer(scores, size)
 
 
-@pytest.mark.parametrize("size", [(64, 96), (61, 97), (16, 24)])
-def test_restricted_argmax_graph_decides_as_the_trainer_on_regions_and_on_one_winner(size):
+@pytest.mark.parametrize(("candidates", "low", "stride"), [(3, (7, 9), 8), (20, (32, 64), 8), (112, (5, 6), 16), (20, (1, 3), 16)])
+def test_periodic_blend_decides_as_the_trainer_when_the_input_is_stride_times_the_scores(candidates, low, stride):
+    # the static export's blend: its weights and quads come from the stride, not from the sizes
+    scores = np.random.default_rng(candidates).normal(0, 3, (2, candidates, *low)).astype(np.float32)
+    assert_decides_as_the_trainer(scores, (stride * low[0], stride * low[1]), stride)
+
+
+@pytest.mark.parametrize(("size", "stride"), [((64, 96), None), ((61, 97), None), ((16, 24), None), ((64, 96), 8)])
+def test_restricted_argmax_graph_decides_as_the_trainer_on_regions_and_on_one_winner(size, stride):
     # regions (most quads' 4 corners share their best candidate) beside noise (almost none do) in
     # one batch, and a batch where one candidate wins every cell
     rng = np.random.default_rng(1)
@@ -125,20 +132,20 @@ def test_restricted_argmax_graph_decides_as_the_trainer_on_regions_and_on_one_wi
         regions[k, top:top + 4, left:left + 6] = 6.0
     regions += rng.normal(0, 0.5, regions.shape).astype(np.float32)
     noise = rng.normal(0, 3, regions.shape).astype(np.float32)
-    labels, _ = assert_decides_as_the_trainer(np.stack([regions, noise]), size)
+    labels, _ = assert_decides_as_the_trainer(np.stack([regions, noise]), size, stride)
     assert len(np.unique(labels[0])) == 5
     one_winner = rng.normal(0, 1, (2, 5, 8, 12)).astype(np.float32)
     one_winner[:, 2] += 20.0
-    labels, _ = assert_decides_as_the_trainer(one_winner, size)
+    labels, _ = assert_decides_as_the_trainer(one_winner, size, stride)
     assert (labels == 2).all()
 
 
-def assert_decides_as_the_trainer(scores: np.ndarray, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+def assert_decides_as_the_trainer(scores: np.ndarray, size: tuple[int, int], stride: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The graph's labels and scores on (B, N, h, w) ``scores`` against ``quad_restricted_max``."""
     candidates = scores.shape[1]
-    labels, best = restricted_session(candidates).run(None, {"scores": scores, "size": np.array(size, np.int64)})
+    labels, best = restricted_session(candidates, stride).run(None, {"scores": scores, "size": np.array(size, np.int64)})
     want_best, want_labels = quad_restricted_max(torch.from_numpy(scores), size)
-    # the graph's MatMul rounds the horizontal blend in its own way: a label may differ only
+    # the graph's MatMuls round the horizontal blend in their own way: a label may differ only
     # where both candidates' bilinear scores tie to within that rounding
     full = torch.nn.functional.interpolate(torch.from_numpy(scores), size=size, mode="bilinear", align_corners=False)
     chosen = full.gather(1, torch.from_numpy(labels)[:, None]).numpy()[:, 0]

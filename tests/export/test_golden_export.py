@@ -31,7 +31,10 @@ the class count's cost); the body unchanged. Then the decision's two Range const
 (one initializer fewer per pair), the computation unchanged. Then the TOPICS metadata's method
 options gained ``level_ce_input_base`` (null for checkpoints from before; removing that key from the
 metadata gives the previous hash), the graph unchanged. Then they gained ``pseudo_threshold_rule``
-("fixed") and ``median_images`` (128), the same way.
+("fixed") and ``median_images`` (128), the same way. Then a static export whose size is exactly
+the output stride × its score map (48×80 is 8 × 6×10) got the periodic blend (``fold._periodic_blend``:
+broadcast weights and a crop instead of the row Gathers and the (2(w + 1), W) blend matrix; issue 12),
+so the two static hashes changed; the dynamic exports are byte-identical.
 """
 
 import hashlib
@@ -46,9 +49,9 @@ from topics.export.exporter import ExportConfig, export_checkpoint
 GOLDEN = Path(__file__).parents[1] / "fixtures" / "golden"
 EXPECTED = {
     ("topics-14-1-step1.pt", None): "b9810ffc83a7a9f893d39a24844f54dd172b990fe5da6b96cfcf2e0197c5d07f",
-    ("topics-14-1-step1.pt", (48, 80)): "47585dd7ca51dfe2ea5ad3a991c59add332751338c0432872890e1a9aa1d279c",
+    ("topics-14-1-step1.pt", (48, 80)): "2b1e35b3ea463f282c3edcd852836c9db00f465499c3509acff554e86c27526f",
     ("finetune-14-1-step1.pt", None): "d7d61d2bc931af0e01f722ef0e21c38e16f68c1cf62eb5e4521edd19683c3e4d",
-    ("finetune-14-1-step1.pt", (48, 80)): "407090e1da5904ea8327681355380da85e6af2ce5f4342c78dae3dac70ca837a",
+    ("finetune-14-1-step1.pt", (48, 80)): "e508d7cccd9be532030606adb3548fa219f7c2c0be1410806254a2a5a8a55955",
 }
 
 
