@@ -9,7 +9,9 @@ decision), interleaved round by round, and
     decision ms = median over rounds of (model − cut),  share = median over rounds of (1 − cut / model),
 
 pairs within a round, so that the machine's slower and faster phases cancel. With ``--before``,
-the static export's change is likewise the median over rounds of (after − before).
+the static export's change is likewise the median over rounds of (after − before). Each model
+is also profiled (``--profile-runs``): the decision nodes' kernel time by op type, the answer to
+where its time goes.
 
 Models: random weights (latency does not depend on them) over the Cityscapes H2 tree (20 classes)
 and ``latency_depth``'s 112-class depth-4 tree (151 nodes), and, with ``--checkpoint``, trained
@@ -37,6 +39,7 @@ from onnx import TensorProto, helper
 from topics.export import exporter
 from topics.onnx_session import cpu_session
 from topics.runtime.bench import environment
+from topics.runtime.profile import node_kernel_ms, stage_of
 from topics.timing import interleaved_times
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -61,6 +64,23 @@ def cut_at_logits(model: bytes) -> bytes:
     del proto.graph.output[:]
     proto.graph.output.append(helper.make_tensor_value_info(logits, TensorProto.FLOAT, None))
     return proto.SerializeToString()
+
+
+def decision_profile(model: bytes, image: np.ndarray, threads: int, runs: int, folder: Path) -> dict:
+    """Where the decision's kernel time goes under onnxruntime's profiler (``runs`` runs after one
+    warm-up): milliseconds per run by op type over the hierarchy/ and output/ nodes, and how many of
+    those nodes take under 20 µs (shape arithmetic, mostly)."""
+    session = cpu_session(model, threads, profile_prefix=str(folder / "profile"))
+    for _ in range(runs + 1):
+        session.run(None, {"image": image})
+    nodes, _ = node_kernel_ms(session.end_profiling(), skip_runs=1)
+    decision = {name: entry for name, entry in nodes.items() if stage_of(name) in ("hierarchy", "output")}
+    by_op: dict[str, float] = {}
+    for op, ms in decision.values():
+        by_op[op] = by_op.get(op, 0.0) + ms
+    small = [ms for _, ms in decision.values() if ms < 0.02]
+    return {"kernel_ms": sum(by_op.values()), "by_op_ms": dict(sorted(by_op.items(), key=lambda kv: -kv[1])),
+            "nodes": len(decision), "nodes_under_20us": len(small), "under_20us_ms": sum(small)}
 
 
 def exports(args, folder: Path, size: tuple[int, int]) -> dict[str, bytes]:
@@ -90,6 +110,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--rounds", type=int, default=21)
     parser.add_argument("--runs", type=int, default=10)
+    parser.add_argument("--profile-runs", type=int, default=20, help="runs of each model under the profiler (where the decision's time goes)")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
     if args.checkpoint and args.data is None:
@@ -98,6 +119,7 @@ def main() -> None:
     image = np.random.default_rng(0).integers(0, 256, (1, *size, 3), dtype=np.uint8)
     with tempfile.TemporaryDirectory() as folder:
         models = exports(args, Path(folder), size)
+        profiles = {name: decision_profile(model, image, args.threads, args.profile_runs, Path(folder)) for name, model in models.items()}
     sessions, cut_of, cuts = {}, {}, {}
     for name, model in models.items():
         sessions[name] = cpu_session(model, args.threads)
@@ -112,8 +134,12 @@ def main() -> None:
         full, cut = np.array(times[name]), np.array(times[cut_of[name]])
         rows[name] = {"end_to_end_ms": statistics.median(full), "without_decision_ms": statistics.median(cut),
                       "decision_ms": float(np.median(full - cut)), "decision_share": float(np.median(1 - cut / full))}
+        rows[name]["decision_profile"] = profiles[name]
         print(f"{name:60s} {rows[name]['end_to_end_ms']:7.2f} ms   decision {rows[name]['decision_ms']:5.2f} ms   "
               f"share {100 * rows[name]['decision_share']:5.1f} %")
+        top = ", ".join(f"{op} {ms:.2f}" for op, ms in list(profiles[name]["by_op_ms"].items())[:6])
+        print(f"{'':60s} profiled decision {profiles[name]['kernel_ms']:.2f} ms: {top}; {profiles[name]['nodes_under_20us']} of "
+              f"{profiles[name]['nodes']} nodes under 20 us ({profiles[name]['under_20us_ms']:.2f} ms)")
         if name.endswith(" static before"):
             after = np.array(times[name.removesuffix(" before")])
             change = after - full

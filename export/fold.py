@@ -239,8 +239,9 @@ def restricted_argmax(g: GraphBuilder, scores: str, size: str, candidates: int, 
     """(B, N, h, w) scores, ``size`` = (H, W) int64 -> (label (B, H, W) int64, named ``labels``, and
     its bilinear score (B, H, W)): ``quad_restricted_max`` in standard ops.
 
-    At the output stride, ``quad_slots`` gives each quad's 7 slots; only those reach full
-    resolution, by ``_general_blend``, or by ``_periodic_blend`` when ``stride`` is given: for a
+    At the output stride, ``quad_slots`` gives each quad's 7 slots (its pooled means round otherwise
+    than the trainer's corner sums, so the top 3 can differ where two candidates tie); only those
+    reach full resolution, by ``_general_blend``, or by ``_periodic_blend`` when ``stride`` is given: for a
     static export whose input is exactly stride × its score map (the caller knows both sizes; a
     dynamic graph cannot choose per run without an If, whose subgraph onnxruntime runs about 1 ms
     slower than the same nodes inline at 256×512)."""
