@@ -22,6 +22,7 @@ Einsum, no loops over classes.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 
 import numpy as np
 import onnx
@@ -320,13 +321,9 @@ def _general_blend(g: GraphBuilder, padded: str, slots: str, size: str, labels: 
 
 
 def _corner_values(g: GraphBuilder, padded: str, slots: str) -> list[str]:
-    """The slots' scores at their quad's tl, tr, bl, br cell (B, K, h + 1, w + 1) each: the padded
-    scores sliced to each corner and one GatherElements of the slots."""
-    axes = g.const("axes", np.array([2, 3], np.int64))
-    return [g.op("GatherElements", [g.op("Slice", [padded, g.const(f"start{a}{b}", np.array([a, b], np.int64)),
-                                                   g.const(f"end{a}{b}", np.array([END if a else -1, END if b else -1], np.int64)), axes]),
-                                    slots], axis=1)
-            for a in (0, 1) for b in (0, 1)]
+    """The slots' scores at their quad's tl, tr, bl, br cell (B, K, h + 1, w + 1) each: one
+    GatherElements of the slots on each corner view of the padded scores."""
+    return [g.op("GatherElements", [corner, slots], axis=1) for corner in _corners(g, padded)]
 
 
 def quad_slots(g: GraphBuilder, scores: str, candidates: int) -> tuple[str, list[str], str]:
@@ -343,12 +340,19 @@ def quad_slots(g: GraphBuilder, scores: str, candidates: int) -> tuple[str, list
                                     [f"{g.prefix}/top_by_mean_values", top_indices], name=f"{g.prefix}/TopK", axis=3))
     by_mean = g.op("Transpose", [top_indices], perm=[0, 3, 1, 2])  # (B, 3, h + 1, w + 1)
     cell_best = g.op("Pad", [g.op("ArgMax", [scores], axis=1, keepdims=1), edge], mode="edge")  # (B, 1, h + 2, w + 2)
-    axes = g.const("axes", np.array([2, 3], np.int64))
-    corners = [g.op("Slice", [cell_best, g.const(f"start{a}{b}", np.array([a, b], np.int64)),
-                              g.const(f"end{a}{b}", np.array([END if a else -1, END if b else -1], np.int64)), axes])
-               for a in (0, 1) for b in (0, 1)]  # tl, tr, bl, br: (B, 1, h + 1, w + 1)
+    corners = list(_corners(g, cell_best))  # tl, tr, bl, br: (B, 1, h + 1, w + 1)
     slots = g.op("Concat", [*corners, by_mean], axis=1)  # (B, K, h + 1, w + 1)
     return padded, corners, slots
+
+
+def _corners(g: GraphBuilder, padded: str) -> Iterator[str]:
+    """The tl, tr, bl, br views (B, C, h + 1, w + 1) of an edge-padded (B, C, h + 2, w + 2) map: the
+    4 cells of each quad, as Slices (each appended when the caller takes it)."""
+    axes = g.const("axes", np.array([2, 3], np.int64))
+    for a in (0, 1):
+        for b in (0, 1):
+            yield g.op("Slice", [padded, g.const(f"start{a}{b}", np.array([a, b], np.int64)),
+                                 g.const(f"end{a}{b}", np.array([END if a else -1, END if b else -1], np.int64)), axes])
 
 
 def _corner_pairs(g: GraphBuilder, padded: str, slots: str, quads: str) -> tuple[str, str]:
