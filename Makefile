@@ -23,7 +23,7 @@ demo: $(STAMP)
 	$(BIN)/topics-data synthetic --out $(RUN)/data --train 300 --val 100 --height 256 --width 512 --seed 0 --overwrite
 	$(BIN)/topics-data stats $(RUN)/data --json $(RUN)/data-stats.json
 	$(BIN)/topics-train --data $(RUN)/data --out $(RUN)/topics-14-1 --protocol 14-1 --taxonomy h6 \
-		--epochs-base 40 --epochs-incremental 16 --json $(RUN)/topics-14-1.json
+		--epochs-base 24 --epochs-incremental 8 --json $(RUN)/topics-14-1.json
 	$(BIN)/topics-export $(RUN)/topics-14-1/step5.pt -o $(RUN)/topics-14-1.onnx --data $(RUN)/data
 	$(BIN)/topics-infer $(RUN)/data/leftImg8bit/val --recursive --model $(RUN)/topics-14-1.onnx --out $(RUN)/predictions
 	$(BIN)/topics-bench $(RUN)/topics-14-1.onnx --json $(RUN)/bench.json

@@ -2,12 +2,20 @@
 
 Each schedule (base + incremental epochs) trains TOPICS on the `make demo` data in the default
 precision and is scored after its last step on the held-out 20 % of the training images
-(``holdout``, what chooses) and, for reference only, on val. Training time is measured per run;
-the demo must stay within 10 minutes from a fresh clone, install, data, export, inference and
-benchmark included. Runs resume (``done`` markers).
+(``holdout``, what chooses) and, for reference only, on val. The wall time of each
+``topics-train`` run is measured: ``git clone`` + ``make demo`` must stay within 10 minutes, so only
+schedules whose predicted wall time is within ``--max-train-minutes`` are eligible (default 6.5: the
+virtual-env install takes about 1.7 minutes and the other stages of ``make demo`` (data,
+statistics, export, inference, benchmark) about 1, which leaves 7.3 for training; the same
+schedule's training time moved by 13 % between two sessions on one machine, so 6.5 measured
+leaves room for a slow phase. Measure on the slowest machine the demo must fit). The prediction
+pools every run: seconds per base epoch, per incremental epoch (all steps) and per run outside
+training, because one schedule's wall time moves between runs by more than schedules a few
+epochs apart differ.
+The best eligible schedule on holdout is the choice. Runs resume (``done`` markers).
 
-    .venv/bin/python benchmarks/demo_schedule.py --data runs/exp/data --out runs/demo-schedule \\
-        --schedules 20+8,40+16 --seeds 0 --report benchmarks/results/demo_schedule.md
+    .venv/bin/python benchmarks/demo_schedule.py --data runs/demo/data --out runs/demo-schedule \\
+        --schedules 24+12,20+12,24+8 --seeds 0,1 --report benchmarks/results/demo_schedule_fp32.md
 """
 
 from __future__ import annotations
@@ -57,24 +65,43 @@ def scores(folder: Path, data: Path) -> dict:
     out = {split: step_metrics(evaluate_confusion(model, method, ctx, samples, 4), space)
            for split, samples in (("holdout", plan.holdout), ("val", plan.eval_samples))}
     metrics = json.loads((folder / "metrics.json").read_text())["steps"]
-    out["training_minutes"] = sum(step["train_seconds"] for step in metrics.values()) / 60
+    out["base_seconds"] = metrics["0"]["train_seconds"]
+    out["incremental_seconds"] = sum(step["train_seconds"] for key, step in metrics.items() if key != "0")
+    out["training_minutes"] = (out["base_seconds"] + out["incremental_seconds"]) / 60
+    out["wall_minutes"] = json.loads((folder / "done").read_text())["wall_seconds"] / 60
     out["precision"] = config.schedule.precision.value
     return out
+
+
+def predicted_wall_minutes(results: dict) -> dict[str, float]:
+    """Per schedule B+I: overhead + B * (s per base epoch) + I * (s per incremental epoch), in minutes.
+
+    The three costs are pooled over every run in ``results`` ({(schedule, seed): scores}): seconds
+    of base training over base epochs, of incremental training (all steps) over epochs per step,
+    and the mean wall time outside training.
+    """
+    epochs = {schedule: tuple(map(int, schedule.split("+"))) for schedule, _ in results}
+    per_base = sum(r["base_seconds"] for r in results.values()) / sum(epochs[s][0] for s, _ in results)
+    per_incremental = sum(r["incremental_seconds"] for r in results.values()) / sum(epochs[s][1] for s, _ in results)
+    overhead = statistics.mean(60 * (r["wall_minutes"] - r["training_minutes"]) for r in results.values())
+    return {s: (overhead + base * per_base + incremental * per_incremental) / 60 for s, (base, incremental) in epochs.items()}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", type=Path, required=True)
     parser.add_argument("--out", type=Path, required=True)
-    parser.add_argument("--schedules", default="20+8,40+16", help="comma-separated BASE+INCREMENTAL epoch pairs")
+    parser.add_argument("--schedules", default="24+12,20+12,24+8", help="comma-separated BASE+INCREMENTAL epoch pairs")
     parser.add_argument("--seeds", default="0")
+    parser.add_argument("--max-train-minutes", type=float, default=6.5,
+                        help="eligible schedules: predicted topics-train wall time at most this (the demo's 10-minute budget less the install and its other stages)")
     parser.add_argument("--report", type=Path)
     args = parser.parse_args()
     schedules, seeds = args.schedules.split(","), [int(s) for s in args.seeds.split(",")]
     results = {(s, seed): scores(train(s, seed, args), args.data) for s in schedules for seed in seeds}
-    rows = ["| schedule | precision | holdout: all | holdout: base | holdout: novel | val: all | training minutes |",
-            "|---|---|---|---|---|---|---|"]
-    summary = {}
+    rows = ["| schedule | precision | holdout: all | holdout: base | holdout: novel | val: all | training minutes "
+            "| topics-train wall minutes | predicted wall minutes |", "|---|---|---|---|---|---|---|---|---|"]
+    summary, predicted = {}, predicted_wall_minutes(results)
     for schedule in schedules:
         runs = [results[(schedule, seed)] for seed in seeds]
 
@@ -82,11 +109,19 @@ def main() -> None:
             return statistics.mean(r[split][key] for r in runs)
 
         summary[schedule] = {"holdout_all": mean("holdout", "miou_all"), "val_all": mean("val", "miou_all"),
-                             "training_minutes": statistics.mean(r["training_minutes"] for r in runs)}
+                             "training_minutes": statistics.mean(r["training_minutes"] for r in runs),
+                             "wall_minutes": statistics.mean(r["wall_minutes"] for r in runs),
+                             "predicted_wall_minutes": predicted[schedule]}
         rows.append(f"| {schedule} | {runs[0]['precision']} | {mean('holdout', 'miou_all'):.2f} | {mean('holdout', 'miou_base'):.2f} | "
-                    f"{mean('holdout', 'miou_novel'):.2f} | {mean('val', 'miou_all'):.2f} | {summary[schedule]['training_minutes']:.1f} |")
-    best = max(summary, key=lambda s: summary[s]["holdout_all"])
-    text = "\n".join(rows) + f"\n\nBest on holdout: {best} (seeds {', '.join(map(str, seeds))}).\n"
+                    f"{mean('holdout', 'miou_novel'):.2f} | {mean('val', 'miou_all'):.2f} | {summary[schedule]['training_minutes']:.1f} | "
+                    f"{summary[schedule]['wall_minutes']:.1f} | {predicted[schedule]:.1f} |")
+    eligible = [s for s in summary if predicted[s] <= args.max_train_minutes]
+    if eligible:
+        best = max(eligible, key=lambda s: summary[s]["holdout_all"])
+        verdict = f"Best on holdout of those predicted within {args.max_train_minutes:g} topics-train minutes: {best} (seeds {', '.join(map(str, seeds))})."
+    else:
+        verdict = f"No schedule is predicted to train within {args.max_train_minutes:g} minutes on this machine."
+    text = "\n".join(rows) + f"\n\n{verdict}\n"
     print(text)
     if args.report:
         write_report(args.report, "Demo schedule, TOPICS 14-1 on the demo data", text,
