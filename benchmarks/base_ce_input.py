@@ -26,7 +26,7 @@ sys.path.insert(0, str(HERE))
 from paper_tables import FULL, Experiment, Mode, add_comparison_options, benchmark_data, fmt, platform_line, run, run_in_waves  # noqa: E402
 
 DEMO = dataclasses.replace(FULL, epochs_base=40, epochs_incremental=16, height=256, width=512, crop="128x256")
-"""``--demo-schedule``: the scale and schedule of ``make demo`` (256×512 scenes, 128×256 crops, 40 + 16 epochs)."""
+"""``--demo-schedule``: the scale of ``make demo`` (256×512 scenes, 128×256 crops) at 40 + 16 epochs."""
 
 # name -> (description, method options, the variant whose step 0 it reuses)
 VARIANTS: dict[str, tuple[str, dict, str | None]] = {
@@ -80,7 +80,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_comparison_options(parser)
     parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
-    parser.add_argument("--demo-schedule", action="store_true", help="train at the scale and schedule of make demo instead (256x512, 40 + 16 epochs)")
+    parser.add_argument("--demo-schedule", action="store_true", help="train at the scale of make demo instead (256x512), 40 + 16 epochs")
     args = parser.parse_args()
     mode = DEMO if args.demo_schedule else FULL
 

@@ -2,7 +2,7 @@
 
 For each preset: parameters, GFLOP at 256x512, FP32 and INT8 end-to-end latency (onnxruntime,
 2 threads, the six models interleaved round by round, medians), and the all-class mIoU of the
-FP32 and INT8 exports on val after TOPICS 14-1 on the demo schedule (40 + 16 epochs, seed 0).
+FP32 and INT8 exports on val after TOPICS 14-1 on the demo data at 40 + 16 epochs (seed 0).
 Each preset trains in its own run folder under ``--out`` (resumable; a finished run is reused).
 
     .venv/bin/python benchmarks/model_sizes.py --data runs/demo/data --out runs/model-sizes \\
