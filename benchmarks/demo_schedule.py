@@ -32,11 +32,17 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from report_files import write_report  # noqa: E402  (shared by the benchmark scripts)
 
 
-def train(schedule: str, seed: int, args) -> Path:
+def epochs_of(schedule: str) -> tuple[int, int]:
+    """'BASE+INCREMENTAL' -> (base epochs, epochs of each incremental step)."""
     base, incremental = schedule.split("+")
+    return int(base), int(incremental)
+
+
+def train(schedule: str, seed: int, args) -> Path:
+    base, incremental = epochs_of(schedule)
     out = args.out / f"{schedule}-seed{seed}"
     cmd = [str(Path(sys.executable).parent / "topics-train"), "--data", str(args.data), "--out", str(out), "--protocol", "14-1",
-           "--taxonomy", "h6", "--epochs-base", base, "--epochs-incremental", incremental, "--seed", str(seed)]
+           "--taxonomy", "h6", "--epochs-base", str(base), "--epochs-incremental", str(incremental), "--seed", str(seed)]
     if not (out / "done").is_file():
         start = time.perf_counter()
         subprocess.run(cmd, check=True)
@@ -80,7 +86,7 @@ def predicted_wall_minutes(results: dict) -> dict[str, float]:
     of base training over base epochs, of incremental training (all steps) over epochs per step,
     and the mean wall time outside training.
     """
-    epochs = {schedule: tuple(map(int, schedule.split("+"))) for schedule, _ in results}
+    epochs = {schedule: epochs_of(schedule) for schedule, _ in results}
     per_base = sum(r["base_seconds"] for r in results.values()) / sum(epochs[s][0] for s, _ in results)
     per_incremental = sum(r["incremental_seconds"] for r in results.values()) / sum(epochs[s][1] for s, _ in results)
     overhead = statistics.mean(60 * (r["wall_minutes"] - r["training_minutes"]) for r in results.values())
