@@ -6,9 +6,9 @@ precision and is scored after its last step on the held-out 20 % of the training
 ``topics-train`` run is measured: ``git clone`` + ``make demo`` must stay within 10 minutes, so only
 schedules whose predicted wall time is within ``--max-train-minutes`` are eligible (default 6.5: the
 virtual-env install takes about 1.7 minutes and the other stages of ``make demo`` (data,
-statistics, export, inference, benchmark) about 1, which leaves 7.3 for training; the same
-schedule's training time moved by 13 % between two sessions on one machine, so 6.5 measured
-leaves room for a slow phase. Measure on the slowest machine the demo must fit). The prediction
+statistics, export, inference, benchmark) about 1, which leaves 7.3 for training; 6.5 leaves 12 %
+for a slower phase, where one machine's base epochs took 10 % longer in one session (11.2 s) than
+the pooled rate of another (10.1 s). Measure on the slowest machine the demo must fit). The prediction
 pools every run: seconds per base epoch, per incremental epoch (all steps) and per run outside
 training, because one schedule's wall time moves between runs by more than schedules a few
 epochs apart differ.
